@@ -1,0 +1,22 @@
+"""Deterministic random streams: one Generator per (seed, slot, purpose).
+
+A slot's draws never depend on how many slots ran before it or on which stages ran, so
+replay, serve and evaluation give the same numbers for the same (seed, slot)."""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+
+
+def _stream_id(purpose: str) -> int:
+    return zlib.crc32(purpose.encode())
+
+
+def slot_rng(seed: int, slot: int, purpose: str) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([int(seed) & 0xFFFFFFFF, int(slot), _stream_id(purpose)]))
+
+
+def rng(seed: int, purpose: str) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([int(seed) & 0xFFFFFFFF, _stream_id(purpose)]))
