@@ -1,0 +1,61 @@
+"""UAV coverage and vehicle–UAV association (paper §II-A, §II-C)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import Config
+
+
+def coverage_radius(z_m: np.ndarray, theta_max_deg: float) -> np.ndarray:
+    """R_u = z_u · tan θ_max (eq. R_u)."""
+    return np.asarray(z_m, float) * np.tan(np.radians(theta_max_deg))
+
+
+def horizontal_distance(vehicle_xy: np.ndarray, uav_pos: np.ndarray) -> np.ndarray:
+    """(U, M) horizontal distance d^{h,u}_m."""
+    d = uav_pos[:, None, :2] - vehicle_xy[None, :, :]
+    return np.sqrt((d * d).sum(axis=-1))
+
+
+def coverage_mask(vehicle_xy: np.ndarray, uav_pos: np.ndarray, cfg: Config) -> np.ndarray:
+    """(U, M) α^u_m = 1 if d^{h,u}_m ≤ R_u (eq. 7's indicator)."""
+    if uav_pos.shape[0] == 0:
+        return np.zeros((0, vehicle_xy.shape[0]), bool)
+    r = coverage_radius(uav_pos[:, 2], cfg.uav.theta_max_deg)
+    return horizontal_distance(vehicle_xy, uav_pos) <= r[:, None] + 1e-9
+
+
+def _minmax(x: np.ndarray) -> np.ndarray:
+    lo, hi = np.nanmin(x), np.nanmax(x)
+    if not np.isfinite(lo) or hi - lo < 1e-12:
+        return np.zeros_like(x)
+    return (x - lo) / (hi - lo)
+
+
+def associate(alpha: np.ndarray, size_mb: np.ndarray, pathloss_db: np.ndarray, cfg: Config) -> np.ndarray:
+    """(M,) UAV chosen by each vehicle, −1 if none covers it.
+
+    Ψ_{m,u} = λ1·D̃_u + λ2·C̃^u_m, where D_u is the total task load of the vehicles inside
+    UAV u's coverage and C^u_m the average G2A path loss (eq. average_pathloss); both
+    min-max normalised (D over the UAVs, C over the covered pairs).  Ties → lowest index.
+    """
+    n_uavs, n_veh = alpha.shape
+    assoc = np.full(n_veh, -1, dtype=np.int64)
+    if n_uavs == 0 or not alpha.any():
+        return assoc
+    load = (alpha * size_mb[None, :]).sum(axis=1)                      # D_u
+    pl = np.where(alpha.T, pathloss_db, np.nan)                         # (M, U)
+    psi = cfg.weights.lambda1 * _minmax(load)[None, :] + cfg.weights.lambda2 * _minmax(pl)
+    psi = np.where(alpha.T, psi, np.inf)
+    covered = alpha.any(axis=0)
+    assoc[covered] = np.argmin(psi[covered], axis=1)
+    return assoc
+
+
+def coverage_metric(alpha: np.ndarray, uav_z: np.ndarray, e_flight_j: float, cfg: Config) -> float:
+    """R_t = Σ_j s^l_j − ω_h Σ_u h_u − ω_e E_flight (paper §V-A); s^l_j = 1 if vehicle j is
+    inside at least one UAV's coverage."""
+    covered = int(alpha.any(axis=0).sum()) if alpha.size else 0
+    w = cfg.weights
+    return float(covered - w.omega_h * float(np.sum(uav_z)) - w.omega_e * e_flight_j)

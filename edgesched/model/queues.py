@@ -1,0 +1,95 @@
+"""Execution of a slot's offloading decision: FIFO queues at every UAV and at the BS
+(eqs. 21–22), the completion time T_m as the max of the three branches, the deadline slack
+ξ and success (T_m ≤ T_max).  This is the "actual" outcome the LP's estimate Q̂ is compared
+with; it is also where the previous iteration's queue delays come from."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import Config
+from ..stages import OffloadProblem
+from ..types import BS, G2A, LOCAL, UAV, V2I, Outcome
+from .energy import comm_energy, compute_energy, objective
+
+EPS_GAMMA = 1e-9      # a share below this is treated as "not offloaded there"
+EPS_TIME = 1e-9       # completion within this of the deadline counts as on time
+
+
+def fifo(arrival: np.ndarray, service: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """FIFO single server, all tasks known: returns (finish, wait) in the input order.
+
+    Tasks are served by arrival time (ties by input order).  With S the cumulative service
+    time in that order, finish_k = S_k + max_{j ≤ k}(a_j − S_{j−1}), i.e. eq. (21):
+    wait = max(T_ar, T_last) − T_ar.
+    """
+    order = np.argsort(arrival, kind="stable")
+    a, p = arrival[order], service[order]
+    s = np.cumsum(p)
+    finish_sorted = s + np.maximum.accumulate(a - (s - p))
+    start_sorted = finish_sorted - p
+    finish = np.empty_like(finish_sorted)
+    wait = np.empty_like(finish_sorted)
+    finish[order] = finish_sorted
+    wait[order] = start_sorted - a
+    return finish, np.maximum(wait, 0.0)
+
+
+def transmission_time(gamma_share: np.ndarray, bits: np.ndarray, rate: np.ndarray) -> np.ndarray:
+    """T^{V2I} / T^{G2A} = γ D / R; infinite if data must be sent over a link with no rate."""
+    sent = gamma_share * bits
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(sent > 0, sent / np.where(rate > 0, rate, np.nan), 0.0)
+    return np.where(np.isnan(t), np.inf, t)
+
+
+def simulate(prob: OffloadProblem, gamma: np.ndarray, cfg: Config) -> Outcome:
+    """Execute ratios ``gamma`` (M, 3) = [γ^o, γ^u, γ^I] on the links of ``prob``."""
+    cp = cfg.compute
+    bits, m = prob.bits, prob.bits.shape[0]
+    g = np.where(gamma > EPS_GAMMA, gamma, 0.0)
+    active = bits > 0
+
+    t_local = g[:, LOCAL] * bits * cp.cycles_per_bit / cp.f_vehicle_hz          # T^o
+
+    # BS branch: arrive after V2I transmission, then FIFO at f_I.
+    t_bs, q_bs = np.zeros(m), np.zeros(m)
+    use = g[:, BS] > 0
+    if use.any():
+        arr = transmission_time(g[use, BS], bits[use], prob.rates[use, V2I])
+        svc = g[use, BS] * bits[use] * cp.cycles_per_bit / cp.f_bs_hz
+        fin, wait = fifo(arr, svc)
+        t_bs[use], q_bs[use] = fin, wait
+
+    # UAV branch: one FIFO per UAV.
+    t_uav, q_uav = np.zeros(m), np.zeros(m)
+    use_u = (g[:, UAV] > 0) & (prob.assoc >= 0)
+    for u in np.unique(prob.assoc[use_u]):
+        idx = np.flatnonzero(use_u & (prob.assoc == u))
+        arr = transmission_time(g[idx, UAV], bits[idx], prob.rates[idx, G2A])
+        svc = g[idx, UAV] * bits[idx] * cp.cycles_per_bit / cp.f_uav_hz
+        fin, wait = fifo(arr, svc)
+        t_uav[idx], q_uav[idx] = fin, wait
+    # A UAV share without an associated UAV cannot be executed.
+    lost = (g[:, UAV] > 0) & (prob.assoc < 0)
+    t_uav[lost] = np.inf
+
+    t_total = np.maximum(np.maximum(t_local, t_uav), t_bs)
+    t_total = np.where(active, t_total, 0.0)
+    success = active & (t_total <= prob.deadline_s + EPS_TIME)
+
+    finite_rates = np.where(np.isfinite(prob.rates), prob.rates, 0.0)
+    e_comp = float(compute_energy(g, bits, cfg).sum())
+    e_comm = float(comm_energy(g, bits, finite_rates, prob.power_w).sum())
+    t_for_obj = np.minimum(t_total, 1e3 * prob.deadline_s)   # an unexecutable branch costs a lot, not inf
+    obj, norm_delay, xi = objective(t_for_obj, prob.deadline_s, active, e_comp + e_comm + prob.e_flight, cfg)
+    return Outcome(
+        t_local=t_local, t_uav=t_uav, t_bs=t_bs, t_total=t_total, queue_uav=q_uav, queue_bs=q_bs,
+        xi=xi, success=success, active=active, e_compute=e_comp, e_comm=e_comm, e_flight=prob.e_flight,
+        objective=obj, normalized_delay=norm_delay,
+    )
+
+
+def queue_delays(outcome: Outcome) -> np.ndarray:
+    """(M, 2) actual FIFO waits in the link order of Q̂: [V2I → BS, G2A → UAV]."""
+    return np.stack([outcome.queue_bs, outcome.queue_uav], axis=1)

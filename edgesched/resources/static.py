@@ -1,0 +1,23 @@
+"""``--resources static``: RBs split equally over the active links, maximum power."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import Config
+from ..stages import ResourceInput
+from ..types import Allocation
+from .rb_mapping import allocation_from_quota, link_quota, links_in_use
+
+
+class StaticResources:
+    name = "static"
+
+    def __init__(self, cfg: Config, **_: object) -> None:
+        self.cfg = cfg
+
+    def allocate(self, inp: ResourceInput) -> Allocation:
+        use = links_in_use(inp.size_mb, inp.links)
+        quota = link_quota(use.astype(float), use, self.cfg.channel.n_rb)
+        power = np.full(use.shape, self.cfg.channel.p_max_dbm)
+        return allocation_from_quota(quota, power, inp.links)

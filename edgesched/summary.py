@@ -1,0 +1,131 @@
+"""Run summary: the paper's metrics and stage latencies, aggregated over slots.
+
+Keys (an interface other tools read): ``slots, vehicles, uavs, success_rate, mean_delay_s,
+mean_normalized_delay, energy_j: {flight, compute, comm}, objective, coverage_metric,
+latency_ms: {<stage>: {p50, p99}, slot: {p50, p99}}, input_errors`` plus
+``input_errors_by_kind, trajectory_fallbacks, checker, stages, seed, config_hash``.
+
+Rates are over tasks (size > 0) of all slots; energy and objective are means per slot.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any
+
+import numpy as np
+
+
+def percentiles(xs: list[float]) -> dict[str, float]:
+    if not xs:
+        return {"p50": 0.0, "p99": 0.0, "n": 0}
+    a = np.asarray(xs, float)
+    return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)), "n": int(a.size)}
+
+
+class Summary:
+    def __init__(self) -> None:
+        self.metrics: list[dict[str, Any]] = []
+        self.errors: Counter[str] = Counter()
+        self.error_lines: list[str] = []
+        self.vehicles = 0
+        self.uavs = 0
+        self.extra: dict[str, Any] = {}
+
+    def add_slot(self, metrics: dict[str, Any], n_vehicles: int, n_uavs: int) -> None:
+        self.metrics.append(metrics)
+        self.vehicles = max(self.vehicles, n_vehicles)
+        self.uavs = max(self.uavs, n_uavs)
+
+    def add_error(self, kind: str, line: str) -> None:
+        self.errors[kind] += 1
+        if len(self.error_lines) < 1000:
+            self.error_lines.append(line)
+
+    def result(self) -> dict[str, Any]:
+        ms = self.metrics
+        n = len(ms)
+        tasks = sum(m["tasks"] for m in ms)
+        succ = sum(m["successes"] for m in ms)
+        delay_sum = sum(m["mean_delay_s"] * m["tasks"] for m in ms)
+        norm_sum = sum(m["normalized_delay"] for m in ms)
+
+        def mean(key: str) -> float:
+            return float(np.mean([m[key] for m in ms])) if ms else 0.0
+
+        lat: dict[str, list[float]] = {}
+        for m in ms:
+            for k, v in m["latency_ms"].items():
+                if k == "trajectory":
+                    lat.setdefault("trajectory_stage", []).append(v)
+                elif k == "lp":
+                    lat.setdefault("lp_stage", []).append(v)
+                elif k == "macro":
+                    if m.get("macro_called"):
+                        lat.setdefault("macro", []).append(v)
+                    lat.setdefault("macro_stage", []).append(v)
+                else:
+                    lat.setdefault(k, []).append(v)
+            lat.setdefault("trajectory", []).extend(m.get("trajectory_solve_ms", []))
+            lat.setdefault("lp", []).extend(m.get("lp_solve_ms", []))
+        lat.setdefault("macro", [])
+        checker = {"accepted": 0, "rejected": 0, "by_reason": Counter()}
+        for m in ms:
+            c = m.get("checker", {})
+            checker["accepted"] += c.get("accepted", 0)
+            checker["rejected"] += c.get("rejected", 0)
+            checker["by_reason"].update(c.get("by_reason", {}))
+        out = {
+            "slots": n,
+            "vehicles": self.vehicles,
+            "uavs": self.uavs,
+            "tasks": tasks,
+            "success_rate": succ / tasks if tasks else 0.0,
+            "mean_delay_s": delay_sum / tasks if tasks else 0.0,
+            "mean_normalized_delay": norm_sum / tasks if tasks else 0.0,
+            "energy_j": {k: float(np.mean([m["energy_j"][k] for m in ms])) if ms else 0.0
+                         for k in ("flight", "compute", "comm")},
+            "objective": mean("objective"),
+            "objective_without_macro": mean("objective_without_macro"),
+            "coverage_metric": mean("coverage_metric"),
+            "covered_vehicles": mean("covered_vehicles"),
+            "double_covered": mean("double_covered"),
+            "trajectory_fallbacks": int(sum(m.get("trajectory_fallbacks", 0) for m in ms)),
+            "macro_calls": int(sum(1 for m in ms if m.get("macro_called"))),
+            "macro_kept": int(sum(1 for m in ms if m.get("macro_kept"))),
+            "checker": {"accepted": checker["accepted"], "rejected": checker["rejected"],
+                        "by_reason": dict(sorted(checker["by_reason"].items()))},
+            "latency_ms": {k: percentiles(v) for k, v in sorted(lat.items())},
+            "input_errors": int(sum(self.errors.values())),
+            "input_errors_by_kind": dict(sorted(self.errors.items())),
+        }
+        out.update(self.extra)
+        return out
+
+
+def format_table(summary: dict[str, Any]) -> str:
+    """The end-of-run table printed by replay and serve."""
+    e = summary["energy_j"]
+    rows = [
+        ("slots", f"{summary['slots']}"),
+        ("vehicles / UAVs", f"{summary['vehicles']} / {summary['uavs']}"),
+        ("tasks", f"{summary['tasks']}"),
+        ("success rate", f"{summary['success_rate']:.4f}"),
+        ("mean delay", f"{summary['mean_delay_s']:.4f} s"),
+        ("mean normalised delay", f"{summary['mean_normalized_delay']:.4f}"),
+        ("energy / slot: flight", f"{e['flight']:.1f} J"),
+        ("energy / slot: compute", f"{e['compute']:.1f} J"),
+        ("energy / slot: comm", f"{e['comm']:.4f} J"),
+        ("objective / slot", f"{summary['objective']:.3f}"),
+        ("coverage metric R_t", f"{summary['coverage_metric']:.3f}"),
+        ("covered vehicles / slot", f"{summary['covered_vehicles']:.2f}"),
+        ("trajectory fallbacks", f"{summary['trajectory_fallbacks']}"),
+        ("macro calls / kept", f"{summary['macro_calls']} / {summary['macro_kept']}"),
+        ("checker accepted / rejected", f"{summary['checker']['accepted']} / {summary['checker']['rejected']}"),
+        ("input errors", f"{summary['input_errors']}"),
+    ]
+    for k, v in summary["latency_ms"].items():
+        if v["n"]:
+            rows.append((f"latency {k} p50 / p99", f"{v['p50']:.3f} / {v['p99']:.3f} ms"))
+    w = max(len(r[0]) for r in rows)
+    return "\n".join(f"  {k:<{w}}  {v}" for k, v in rows)

@@ -1,0 +1,182 @@
+"""The offloading LP (eq. global_opt) against an independent formulation and brute force."""
+
+import itertools
+
+import numpy as np
+import pytest
+from scipy.optimize import linprog
+
+from edgesched.config import Config
+from edgesched.model.energy import compute_energy_per_bit
+from edgesched.solvers.lp_offload import LpOffload, build_lp
+from edgesched.solvers.queue_estimate import QueueEstimator
+from edgesched.stages import OffloadProblem
+from edgesched.model.queues import simulate
+
+CFG = Config()
+
+
+def random_problem(rng, m, n_uavs=2, p_zero=0.15, p_norate=0.1):
+    bits = rng.choice([0.0, 0.5e6, 1e6, 2e6], size=m, p=[p_zero, (1 - p_zero) / 3, (1 - p_zero) / 3, (1 - p_zero) / 3])
+    assoc = rng.integers(-1, n_uavs, size=m)
+    rates = rng.uniform(0.5e6, 8e6, size=(m, 2))
+    rates[rng.random((m, 2)) < p_norate] = 0.0
+    rates[assoc < 0, 1] = 0.0
+    power = rng.uniform(0.001, 0.2, size=(m, 2))
+    return OffloadProblem(bits=bits, deadline_s=np.ones(m), rates=rates, power_w=power, assoc=assoc,
+                          n_uavs=n_uavs, e_flight=0.0)
+
+
+def independent_lp(prob, q_hat, cfg):
+    """Same LP written per vehicle with dense rows, solved by scipy (another code path)."""
+    cp, w = cfg.compute, cfg.weights
+    act = [m for m in range(len(prob.bits)) if prob.bits[m] > 0]
+    n = len(act)
+    nv = 5 * n
+    col = lambda k, i: k * n + i  # noqa: E731
+    c = np.zeros(nv)
+    bounds = [(0, 1)] * (3 * n) + [(0, None)] * (2 * n)
+    e_bit = compute_energy_per_bit(cfg)
+    A_ub, b_ub, A_eq, b_eq = [], [], [], []
+    for i, m in enumerate(act):
+        d = prob.bits[m]
+        ri, ru = prob.rates[m]
+        use_i = ri > 0
+        use_u = prob.assoc[m] >= 0 and ru > 0
+        c[col(0, i)] = w.omega2 * d * e_bit[0]
+        c[col(1, i)] = w.omega2 * d * (e_bit[1] + (prob.power_w[m, 1] / ru if use_u else 0))
+        c[col(2, i)] = w.omega2 * d * (e_bit[2] + (prob.power_w[m, 0] / ri if use_i else 0))
+        c[col(3, i)] = w.omega1 / prob.deadline_s[m]
+        c[col(4, i)] = w.omega3
+        if not use_u:
+            bounds[col(1, i)] = (0, 0)
+        if not use_i:
+            bounds[col(2, i)] = (0, 0)
+        row = np.zeros(nv); row[[col(0, i), col(1, i), col(2, i)]] = 1; A_eq.append(row); b_eq.append(1)
+        row = np.zeros(nv); row[col(0, i)] = d * cp.cycles_per_bit / cp.f_vehicle_hz; row[col(3, i)] = -1
+        A_ub.append(row); b_ub.append(0)
+        if use_i:
+            row = np.zeros(nv); row[col(2, i)] = d / ri + d * cp.cycles_per_bit / cp.f_bs_hz; row[col(3, i)] = -1
+            A_ub.append(row); b_ub.append(-q_hat[m, 0])
+        if use_u:
+            row = np.zeros(nv); row[col(1, i)] = d / ru + d * cp.cycles_per_bit / cp.f_uav_hz; row[col(3, i)] = -1
+            A_ub.append(row); b_ub.append(-q_hat[m, 1])
+        row = np.zeros(nv); row[col(3, i)] = 1; row[col(4, i)] = -1; A_ub.append(row); b_ub.append(prob.deadline_s[m])
+    for u in range(prob.n_uavs):
+        row = np.zeros(nv)
+        for i, m in enumerate(act):
+            if prob.assoc[m] == u and prob.rates[m, 1] > 0:
+                row[col(1, i)] = prob.bits[m]
+        if row.any():
+            A_ub.append(row); b_ub.append(cp.f_uav_hz * cfg.fleet.slot_s / cp.cycles_per_bit)
+    row = np.zeros(nv)
+    for i, m in enumerate(act):
+        if prob.rates[m, 0] > 0:
+            row[col(2, i)] = prob.bits[m]
+    A_ub.append(row); b_ub.append(cp.f_bs_hz * cfg.fleet.slot_s / cp.cycles_per_bit)
+    res = linprog(c, A_ub=np.array(A_ub), b_ub=b_ub, A_eq=np.array(A_eq), b_eq=b_eq, bounds=bounds, method="highs-ipm")
+    assert res.status == 0
+    return res.fun
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_lp_matches_independent_formulation(seed):
+    rng = np.random.default_rng(seed)
+    m = int(rng.integers(1, 60))
+    prob = random_problem(rng, m, n_uavs=int(rng.integers(1, 6)))
+    q_hat = rng.uniform(0, 0.3, size=(m, 2))
+    sol = LpOffload(CFG).solve(prob, q_hat)
+    if not (prob.bits > 0).any():
+        assert sol.objective == 0.0
+        return
+    ref = independent_lp(prob, q_hat, CFG)
+    assert sol.objective == pytest.approx(ref, rel=1e-6, abs=1e-6)
+    # the solution is feasible: ratios sum to 1, unusable branches are 0, capacities hold
+    g = sol.gamma
+    assert np.allclose(g.sum(axis=1), 1.0)
+    assert np.all(g[(prob.assoc < 0) | (prob.rates[:, 1] == 0), 1] < 1e-9)
+    assert np.all(g[prob.rates[:, 0] == 0, 2] < 1e-9)
+    assert (prob.bits * g[:, 2]).sum() <= 9e6 * (1 + 1e-7)
+    for u in range(prob.n_uavs):
+        assert (prob.bits * g[:, 1])[prob.assoc == u].sum() <= 5e6 * (1 + 1e-7)
+
+
+def brute_force(prob, q_hat, cfg, step=0.05):
+    """Grid search over each vehicle's simplex (2 vehicles)."""
+    cp, w = cfg.compute, cfg.weights
+    e_bit = compute_energy_per_bit(cfg)
+    grid = [(a, b, 1 - a - b) for a in np.arange(0, 1 + 1e-9, step) for b in np.arange(0, 1 - a + 1e-9, step)]
+    best = np.inf
+    for choice in itertools.product(grid, repeat=len(prob.bits)):
+        g = np.clip(np.array(choice), 0, 1)
+        if np.any(g[:, 1] > 0) and np.any(prob.assoc[g[:, 1] > 0] < 0):
+            continue
+        if (prob.bits * g[:, 2]).sum() > 9e6 or (prob.bits * g[:, 1]).sum() > 5e6:
+            continue
+        total = 0.0
+        for m in range(len(prob.bits)):
+            d = prob.bits[m]
+            ri, ru = prob.rates[m]
+            t = d * g[m, 0] * cp.cycles_per_bit / cp.f_vehicle_hz
+            t = max(t, (d / ri + d * cp.cycles_per_bit / cp.f_bs_hz) * g[m, 2] + q_hat[m, 0])
+            if prob.assoc[m] >= 0:
+                t = max(t, (d / ru + d * cp.cycles_per_bit / cp.f_uav_hz) * g[m, 1] + q_hat[m, 1])
+            e = d * (g[m, 0] * e_bit[0] + g[m, 1] * (e_bit[1] + (prob.power_w[m, 1] / ru if prob.assoc[m] >= 0 else 0))
+                     + g[m, 2] * (e_bit[2] + prob.power_w[m, 0] / ri))
+            total += w.omega1 * t + w.omega2 * e + w.omega3 * max(0.0, t - 1.0)
+        best = min(best, total)
+    return best
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_lp_beats_brute_force_grid(seed):
+    rng = np.random.default_rng(100 + seed)
+    bits = rng.choice([1e6, 2e6], size=2)
+    prob = OffloadProblem(bits=bits, deadline_s=np.ones(2), rates=rng.uniform(1e6, 6e6, (2, 2)),
+                          power_w=np.full((2, 2), 0.2), assoc=np.array([0, -1]), n_uavs=1, e_flight=0.0)
+    q_hat = rng.uniform(0, 0.2, (2, 2))
+    lp = LpOffload(CFG).solve(prob, q_hat).objective
+    bf = brute_force(prob, q_hat, CFG)
+    assert lp <= bf + 1e-7                 # the LP is optimal …
+    assert lp >= bf - 0.05 * abs(bf)       # … and the grid gets within its resolution
+
+
+def test_lp_respects_capacities_under_overload():
+    rng = np.random.default_rng(7)
+    m = 50
+    prob = OffloadProblem(bits=np.full(m, 2e6), deadline_s=np.ones(m), rates=np.full((m, 2), 20e6),
+                          power_w=np.full((m, 2), 0.2), assoc=rng.integers(0, 5, m), n_uavs=5, e_flight=0.0)
+    sol = LpOffload(CFG).solve(prob, np.zeros((m, 2)))
+    assert (prob.bits * sol.gamma[:, 2]).sum() == pytest.approx(9e6, rel=1e-6)     # BS saturated
+    for u in range(5):
+        assert (prob.bits * sol.gamma[:, 1])[prob.assoc == u].sum() <= 5e6 * (1 + 1e-7)
+    assert np.all(sol.xi_pred >= -1e-9)
+
+
+def test_build_lp_is_sparse_and_sized():
+    rng = np.random.default_rng(3)
+    prob = random_problem(rng, 50, n_uavs=5, p_zero=0.0, p_norate=0.0)
+    lp = build_lp(prob, np.zeros((50, 2)), CFG)
+    assert int(lp["ncol"]) == 250
+    # alloc (3) + local (2) + BS (2) + UAV (2 where associated) + deadline (2) per vehicle + capacities
+    assert lp["index"].size < 20 * 50
+
+
+def test_queue_estimate_iteration_zero_and_after():
+    est = QueueEstimator(CFG)
+    size = np.array([1.0, 1.0, 2.0])
+    assoc = np.array([0, 0, -1])
+    assert est.initial(size, assoc).tolist() == [[0, 0], [0, 0], [0, 0]]
+    prob = OffloadProblem(bits=size * 1e6, deadline_s=np.ones(3), rates=np.full((3, 2), 5e6),
+                          power_w=np.full((3, 2), 0.2), assoc=assoc, n_uavs=1, e_flight=0.0)
+    gamma = np.array([[0.0, 0.5, 0.5], [0.0, 0.5, 0.5], [0.0, 0.0, 1.0]])
+    out = simulate(prob, gamma, CFG)
+    est.record(size, assoc, gamma, out)
+    q0 = est.initial(np.array([1.0, 2.0]), np.array([0, 0]))
+    # iteration 0: mean historical wait at the node for the task's size bucket
+    assert q0[0, 0] == pytest.approx(np.mean(out.queue_bs[:2]))
+    assert q0[0, 1] == pytest.approx(np.mean(out.queue_uav[:2]))
+    assert q0[1, 0] == pytest.approx(out.queue_bs[2])
+    assert q0[1, 1] == 0.0  # no history for 2 Mb at UAV 0
+    # iteration > 0: the previous iteration's actual waits
+    assert est.previous(out)[:, 0].tolist() == out.queue_bs.tolist()
