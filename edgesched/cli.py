@@ -41,3 +41,7 @@ for _mod, _attr in COMMANDS:
             raise
         continue
     main.add_command(getattr(_m, _attr))
+
+
+if __name__ == "__main__":
+    main()

@@ -187,6 +187,11 @@ class SocpConfig:
     r_min: float = c(-16.0, TUNED, "Mb²", "lower bound of r_j (= -(2·2 Mb)²)")
     max_sensed: int = c(64, IMPL, "", "vehicles per DPP problem (padded)")
     masking: bool = c(True, PAPER_TEXT, "", "mask vehicles covered by earlier UAVs")
+    fixed_altitude_m: float = c(50.0, PAPER_TEXT + " (Fig. position_coverage)", "m", "altitude of socp-fixed-alt")
+    safety_margin_m: float = c(1e-3, IMPL, "m", "margin the SOCP keeps inside d_min, move limits and bounds")
+    coverage_margin_m: float = c(0.01, IMPL, "m", "a vehicle the SOCP covers lies this far inside the disc rim")
+    backend: str = c("clarabel", IMPL, "", "clarabel (direct conic matrices, fast) | cvxpy (DPP reference)")
+    max_iter: int = c(100, IMPL, "", "Clarabel iteration limit per solve")
 
 
 @dataclass(frozen=True)
@@ -219,6 +224,19 @@ class LlmConfig:
     wall_budget_ms: float = c(600.0, IMPL, "ms", "wall-clock budget per call in serve")
     surplus_slack_s: float = c(0.4, IMPL, "s", "surplus = finishes this much before the deadline with > 1 RB")
     max_listed: int = c(6, IMPL, "", "failed / surplus tasks listed in the prompt, each")
+    n_batch: int = c(512, IMPL, "tokens", "llama.cpp batch size (prefix evaluated in chunks of this)")
+    eval_chunk: int = c(64, IMPL, "tokens", "dynamic suffix evaluated in chunks of this; serve checks its wall budget between chunks")
+    use_extra_bufts: bool = c(False, IMPL + ": llama.cpp's repacked/AMX weight buffers crash (SIGSEGV) on multi-token batches on this CPU",
+                              "", "llama.cpp extra buffer types (weight repacking)")
+    max_actions: int = c(4, IMPL, "", "macro actions per reply (JSON Schema maxItems; more are rejected)")
+    rationale_max_chars: int = c(120, IMPL, "chars", "JSON Schema maxLength of the rationale")
+    narrow_grammar: bool = c(True, IMPL, "", "restrict the grammar's vehicle ids to the listed failed/surplus vehicles")
+    n_examples: int = c(3, IMPL, "", "few-shot examples written by make_examples")
+    example_seed: int = c(7, IMPL, "", "seed of the synthetic slots behind the few-shot examples")
+    profile_prefix_tokens: list = c([256, 512, 1024, 2048], IMPL, "tokens", "profile-llm: static prefix lengths")
+    profile_dynamic_tokens: int = c(128, IMPL, "tokens", "profile-llm: dynamic suffix length")
+    profile_repeats: int = c(3, IMPL, "", "profile-llm: repeats per prefix length (medians reported)")
+    profile_decode_tokens: int = c(32, IMPL, "tokens", "profile-llm: answer tokens decoded per warm decision")
 
 
 @dataclass(frozen=True)
@@ -226,6 +244,29 @@ class BusConfig:
     prefix: str = c("edgesched", IMPL, "", "key-expression prefix")
     cell: str = c("cell0", IMPL, "", "cell name")
     slot_deadline_ms: float = c(800.0, IMPL, "ms", "run an incomplete slot this long after its first part")
+    listen: list = c(["tcp/127.0.0.1:7447"], IMPL + ": loopback only unless configured", "",
+                     "serve/router listen endpoints when neither --listen nor --zenoh-config sets them")
+    connect: list = c(["tcp/127.0.0.1:7447"], IMPL, "",
+                      "replay --publish / record connect endpoints when neither --connect nor --zenoh-config sets them")
+    multicast_scouting: bool = c(False, IMPL + ": no traffic beyond loopback by default", "",
+                                 "Zenoh UDP multicast scouting (default for --[no-]multicast-scouting)")
+    gossip_scouting: bool = c(False, IMPL + ": peers connect only where told", "", "Zenoh gossip scouting")
+    max_slot_ahead: int = c(300, IMPL, "slots", "reject state messages this many slots past the last slot run (wrong_slot)")
+    max_candidates: int = c(8, IMPL, "", "tasks messages held per slot until its vehicles arrive to check ids")
+    queue_max: int = c(4096, IMPL, "messages", "validated messages queued for the slot loop; beyond, dropped and counted")
+    recent_slots: int = c(64, IMPL, "slots", "vehicle id sets kept of recent slots to check late tasks messages")
+    poll_ms: float = c(50.0, IMPL, "ms", "the slot loop wakes at least this often (deadlines, watchdog, stop)")
+    lockstep_timeout_s: float = c(10.0, IMPL, "s", "replay --publish --fast: wait this long for a slot's assignment")
+    wait_daemon_s: float = c(15.0, IMPL, "s", "replay --publish: wait this long for the daemon's liveliness token")
+    readahead_slots: int = c(8, IMPL, "slots", "replay --publish: slots read ahead of the publisher")
+
+
+@dataclass(frozen=True)
+class IoConfig:
+    """Message validation and MCAP files (edgesched/io)."""
+    max_message_bytes: int = c(2 * 1024 * 1024, IMPL + ": > 10000 vehicles × ~100 B", "B", "largest accepted JSON message (bus or trace)")
+    float_decimals: int = c(6, IMPL, "", "decimals kept for m, m/s, rad, Mb, s in input messages (1e-6)")
+    mcap_chunk_bytes: int = c(256 * 1024, IMPL + ": small enough that a cut file loses little", "B", "uncompressed MCAP chunk size (zstd)")
 
 
 @dataclass(frozen=True)
@@ -244,6 +285,7 @@ class Config:
     resources: ResourceConfig = field(default_factory=ResourceConfig)
     llm: LlmConfig = field(default_factory=LlmConfig)
     bus: BusConfig = field(default_factory=BusConfig)
+    io: IoConfig = field(default_factory=IoConfig)
 
 
 class ConfigError(ValueError):

@@ -80,7 +80,7 @@ class SlotResult:
 
 
 def _r(x: float) -> float:
-    return float(round(float(x), OUT_DECIMALS))
+    return float(round(float(x), OUT_DECIMALS)) + 0.0   # + 0.0 turns -0.0 into 0.0
 
 
 class Pipeline:

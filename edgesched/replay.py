@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
 
 from . import __version__
-from .config import Config, config_hash, to_json
+from .config import Config, config_hash, to_dict, to_json
 from .io.schemas import InputError
 from .pipeline import Pipeline, SlotResult, StageChoice
 from .summary import Summary
@@ -96,6 +96,7 @@ def run_replay(trace: str | Path, cfg: Config, choice: StageChoice, seed: int = 
     extra = getattr(pipeline.macro, "summary", None)
     if callable(extra):
         result.update(extra())
+    result["config"] = to_dict(cfg)
     if summary_json:
         Path(summary_json).parent.mkdir(parents=True, exist_ok=True)
         Path(summary_json).write_bytes(dumps(result) + b"\n")

@@ -1,0 +1,406 @@
+"""The Zenoh bus: session set-up, key expressions, encodings, publishers and subscribers.
+
+Key expressions (``<base>`` = ``<bus.prefix>/<bus.cell>``, e.g. ``edgesched/cell0``):
+
+=================================  =====  ========================  ==========================
+key                                dir.   schema (``schemas/``)     what
+=================================  =====  ========================  ==========================
+``<base>/state/vehicles``          in     ``edgesched.Vehicles``    vehicle states of a slot
+``<base>/state/tasks``             in     ``edgesched.Tasks``       tasks of a slot
+``<base>/state/uavs``              in     ``edgesched.Uavs``        reported UAV positions
+``<base>/assign/offload``          out    ``edgesched.Assignments`` the slot's full schedule
+``<base>/assign/uav/<id>``         out    ``edgesched.UavCommand``  trajectory command of UAV id
+``<base>/metrics``                 out    ``edgesched.Metrics``     per-slot metrics and timings
+``<base>/status``                  query  (JSON, see README)        daemon status
+``<base>/alive/daemon``            token  —                         liveliness of the daemon
+=================================  =====  ========================  ==========================
+
+Every payload is canonical JSON (``edgesched.io.schemas.dumps``) with encoding
+``application/json;<schema title>``.  Incoming payloads are validated by
+``parse_message`` against the same JSON Schema files the MCAP traces use; a payload whose
+encoding names another schema is rejected (kind ``schema``).
+
+Session defaults follow zenoh-python's examples (``--mode``, ``--connect``, ``--listen``,
+``--zenoh-config``, ``--no-multicast-scouting``) with one difference: nothing listens or
+scouts beyond loopback unless told.  The daemon (``role="daemon"``) is an embedded peer
+listening on ``bus.listen`` (``tcp/127.0.0.1:7447``); tools (``role="tool"``: ``replay
+--publish``, ``record``) listen nowhere and connect to ``bus.connect``.  Multicast and gossip
+scouting are off unless ``--multicast-scouting`` / the Zenoh config turns them on.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import socket
+from dataclasses import dataclass, field
+from typing import Any
+
+import zenoh
+
+from ..config import BusConfig
+from .schemas import InputError, dumps, parse_message, schema_title
+
+STATE_KINDS: tuple[str, ...] = ("vehicles", "tasks", "uavs")
+MODES: tuple[str, ...] = ("peer", "client")
+_BAD_CHUNK = re.compile(r"[*$?#\s]")
+
+
+class BusError(RuntimeError):
+    """A bus that cannot be set up (bad key expression, Zenoh config, endpoint in use …)."""
+
+
+# ------------------------------------------------------------------ key expressions
+def _check_part(name: str, value: str) -> str:
+    if not value or value.startswith("/") or value.endswith("/") or "//" in value or _BAD_CHUNK.search(value):
+        raise BusError(f"bus.{name} {value!r} is not a plain key expression (no wildcards, empty chunks or spaces)")
+    try:
+        zenoh.KeyExpr(value)
+    except zenoh.ZError as exc:
+        raise BusError(f"bus.{name} {value!r}: {exc}") from None
+    return value
+
+
+@dataclass(frozen=True)
+class Keys:
+    """The key expressions of one cell."""
+    prefix: str = "edgesched"
+    cell: str = "cell0"
+
+    def __post_init__(self) -> None:
+        _check_part("prefix", self.prefix)
+        _check_part("cell", self.cell)
+        if "/" in self.cell:
+            raise BusError(f"bus.cell {self.cell!r} must be a single key chunk (no '/')")
+
+    @classmethod
+    def from_config(cls, bus: BusConfig) -> "Keys":
+        return cls(bus.prefix, bus.cell)
+
+    @property
+    def base(self) -> str:
+        return f"{self.prefix}/{self.cell}"
+
+    def state(self, kind: str) -> str:
+        if kind not in STATE_KINDS:
+            raise KeyError(kind)
+        return f"{self.base}/state/{kind}"
+
+    @property
+    def state_all(self) -> str:
+        return f"{self.base}/state/*"
+
+    @property
+    def offload(self) -> str:
+        return f"{self.base}/assign/offload"
+
+    def uav(self, uav_id: int) -> str:
+        return f"{self.base}/assign/uav/{int(uav_id)}"
+
+    @property
+    def uav_all(self) -> str:
+        return f"{self.base}/assign/uav/*"
+
+    @property
+    def metrics(self) -> str:
+        return f"{self.base}/metrics"
+
+    @property
+    def status(self) -> str:
+        return f"{self.base}/status"
+
+    @property
+    def alive(self) -> str:
+        return f"{self.base}/alive/daemon"
+
+    @property
+    def everything(self) -> str:
+        return f"{self.base}/**"
+
+    def state_kind(self, key: str) -> str | None:
+        """``vehicles|tasks|uavs`` for a state key of this cell, else None."""
+        head = f"{self.base}/state/"
+        if key.startswith(head) and key[len(head):] in STATE_KINDS:
+            return key[len(head):]
+        return None
+
+    def uav_id(self, key: str) -> int | None:
+        head = f"{self.base}/assign/uav/"
+        if key.startswith(head) and key[len(head):].isdigit():
+            return int(key[len(head):])
+        return None
+
+
+# Recorded MCAP topics: the key's tail (after ``<prefix>/<cell>/``) → (topic, schema name).
+# Keys of the configured cell get the short topic; other cells' keys keep the full key as topic.
+_TAIL_TOPICS: dict[str, tuple[str, str]] = {
+    "state/vehicles": ("vehicles", "vehicles"),
+    "state/tasks": ("tasks", "tasks"),
+    "state/uavs": ("uavs", "uavs"),
+    "assign/offload": ("assignments", "assignments"),
+    "metrics": ("metrics", "metrics"),
+}
+
+
+def topic_for_key(key: str, keys: Keys) -> tuple[str, str] | None:
+    """(MCAP topic, schema name) that ``edgesched record`` uses for a sample on ``key``.
+
+    Under the configured cell: ``state/vehicles`` → ``vehicles``, ``state/tasks`` → ``tasks``,
+    ``state/uavs`` → ``uavs`` (so a recording is a replayable trace), ``assign/offload`` →
+    ``assignments`` and ``metrics`` → ``metrics`` (as in results files), ``assign/uav/<id>`` →
+    ``uav_command`` (one channel; the id is in the payload).  The same tails under another
+    prefix/cell keep the full key as topic.  Any other key → None (not recorded)."""
+    parts = key.split("/")
+    for n_tail in (1, 2, 3):
+        if len(parts) <= n_tail:
+            continue
+        tail = "/".join(parts[-n_tail:])
+        head = "/".join(parts[:-n_tail])
+        if tail in _TAIL_TOPICS:
+            topic, schema = _TAIL_TOPICS[tail]
+        elif n_tail == 3 and parts[-3] == "assign" and parts[-2] == "uav" and parts[-1].isdigit():
+            topic, schema = "uav_command", "uav_command"
+            tail = "assign/uav/*"
+        else:
+            continue
+        return (topic, schema) if head == keys.base else (key, schema)
+    return None
+
+
+# ------------------------------------------------------------------ encodings
+def encoding_for(schema_name: str) -> zenoh.Encoding:
+    """``application/json;edgesched.Vehicles`` etc."""
+    return zenoh.Encoding.APPLICATION_JSON.with_schema(schema_title(schema_name))
+
+
+_JSON_ENCODINGS = ("application/json", "text/json", "zenoh/bytes", "zenoh/string", "text/plain")
+
+
+def check_encoding(encoding: Any, schema_name: str, topic: str) -> None:
+    """Reject a payload whose encoding is not JSON or names another schema."""
+    text = str(encoding) if encoding is not None else ""
+    base, _, schema = text.partition(";")
+    if base and base not in _JSON_ENCODINGS:
+        raise InputError("bad_json", f"encoding {text!r} is not JSON", topic=topic)
+    if schema and schema != schema_title(schema_name):
+        raise InputError("schema", f"encoding names schema {schema!r}, key expects {schema_title(schema_name)!r}",
+                         topic=topic)
+
+
+def decode_sample(sample: Any, schema_name: str, max_bytes: int, topic: str) -> dict[str, Any]:
+    """A received ``zenoh.Sample`` → validated dict, or raise :class:`InputError`."""
+    if sample.kind != zenoh.SampleKind.PUT:
+        raise InputError("schema", "a DELETE sample carries no message", topic=topic)
+    check_encoding(sample.encoding, schema_name, topic)
+    return parse_message(schema_name, sample.payload.to_bytes(), max_bytes, topic)
+
+
+# ------------------------------------------------------------------ session set-up
+@dataclass(frozen=True)
+class BusOptions:
+    """Zenoh options of the command line (None / empty = not given)."""
+    mode: str | None = None
+    connect: tuple[str, ...] = ()
+    listen: tuple[str, ...] = ()
+    zenoh_config: str | None = None
+    multicast_scouting: bool | None = None
+    extra: tuple[tuple[str, str], ...] = field(default_factory=tuple)   # (key, json5 value) inserted last
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"mode": self.mode, "connect": list(self.connect), "listen": list(self.listen),
+                "zenoh_config": self.zenoh_config, "multicast_scouting": self.multicast_scouting}
+
+
+def _unset(conf: zenoh.Config, key: str, default: zenoh.Config) -> bool:
+    """True when ``key`` still holds Zenoh's built-in default (the file did not set it)."""
+    try:
+        return json.loads(conf.get_json(key)) == json.loads(default.get_json(key))
+    except Exception:  # noqa: BLE001 - a key the version does not know
+        return True
+
+
+def zenoh_config(opts: BusOptions, bus: BusConfig, role: str = "daemon") -> zenoh.Config:
+    """The session's ``zenoh.Config``: ``--zenoh-config`` file (or Zenoh's defaults), then the
+    edgesched defaults for what the file leaves unset, then the command-line options.
+
+    ``role``: ``daemon`` (serve; listens on ``bus.listen``), ``router`` (``edgesched router``;
+    listens on ``bus.listen``), ``tool`` (replay --publish, record: connect to ``bus.connect``,
+    listen nowhere)."""
+    if role not in ("daemon", "router", "tool"):
+        raise ValueError(role)
+    default = zenoh.Config()
+    try:
+        conf = zenoh.Config.from_file(opts.zenoh_config) if opts.zenoh_config else zenoh.Config()
+    except (zenoh.ZError, OSError, ValueError) as exc:
+        raise BusError(f"--zenoh-config {opts.zenoh_config}: {exc}") from None
+    from_file = bool(opts.zenoh_config)
+
+    def put(key: str, value: Any) -> None:
+        try:
+            conf.insert_json5(key, json.dumps(value))
+        except zenoh.ZError as exc:
+            raise BusError(f"zenoh config {key}={value!r}: {exc}") from None
+
+    mode = opts.mode
+    if role == "router":
+        mode = "router"
+    elif mode is None and (not from_file or _unset(conf, "mode", default)):
+        mode = "peer"
+    if mode is not None:
+        if role != "router" and mode not in MODES:
+            raise BusError(f"--mode {mode!r}: choose one of {', '.join(MODES)}")
+        put("mode", mode)
+
+    if opts.listen:
+        put("listen/endpoints", list(opts.listen))
+    elif not from_file or _unset(conf, "listen/endpoints", default):
+        put("listen/endpoints", list(bus.listen) if role in ("daemon", "router") else [])
+    if opts.connect:
+        put("connect/endpoints", list(opts.connect))
+    elif not from_file or _unset(conf, "connect/endpoints", default):
+        put("connect/endpoints", list(bus.connect) if role == "tool" else [])
+
+    if opts.multicast_scouting is not None:
+        put("scouting/multicast/enabled", bool(opts.multicast_scouting))
+    elif not from_file or _unset(conf, "scouting/multicast/enabled", default):
+        put("scouting/multicast/enabled", bool(bus.multicast_scouting))
+    if not from_file or _unset(conf, "scouting/gossip/enabled", default):
+        put("scouting/gossip/enabled", bool(bus.gossip_scouting))
+    for key, value in opts.extra:
+        try:
+            conf.insert_json5(key, value)
+        except zenoh.ZError as exc:
+            raise BusError(f"zenoh config {key}={value!r}: {exc}") from None
+    return conf
+
+
+def open_session(opts: BusOptions, bus: BusConfig, role: str = "daemon") -> zenoh.Session:
+    conf = zenoh_config(opts, bus, role)
+    try:
+        return zenoh.open(conf)
+    except zenoh.ZError as exc:
+        eps = conf.get_json("listen/endpoints"), conf.get_json("connect/endpoints")
+        raise BusError(f"cannot open the Zenoh session (listen {eps[0]}, connect {eps[1]}): {exc}") from None
+
+
+def configured_endpoints(conf: zenoh.Config) -> dict[str, Any]:
+    """``{"mode", "listen", "connect"}`` as the config holds them (for status and logs)."""
+    out: dict[str, Any] = {}
+    for key, name in (("mode", "mode"), ("listen/endpoints", "listen"), ("connect/endpoints", "connect")):
+        try:
+            out[name] = json.loads(conf.get_json(key))
+        except Exception:  # noqa: BLE001
+            out[name] = None
+    return out
+
+
+# ------------------------------------------------------------------ publishing
+class Publishers:
+    """Declared publishers by key (reliable, blocking congestion control: nothing is dropped on
+    loopback; a slow subscriber slows the publisher instead)."""
+
+    def __init__(self, session: zenoh.Session) -> None:
+        self.session = session
+        self._pubs: dict[str, Any] = {}
+
+    def declare(self, key: str, schema_name: str) -> Any:
+        if key not in self._pubs:
+            self._pubs[key] = self.session.declare_publisher(
+                key, encoding=encoding_for(schema_name), congestion_control=zenoh.CongestionControl.BLOCK,
+                reliability=zenoh.Reliability.RELIABLE)
+        return self._pubs[key]
+
+    def put(self, key: str, schema_name: str, payload: bytes) -> None:
+        self.declare(key, schema_name).put(payload)
+
+    def put_obj(self, key: str, schema_name: str, obj: Any) -> bytes:
+        data = dumps(obj)
+        self.put(key, schema_name, data)
+        return data
+
+    def undeclare(self) -> None:
+        for p in self._pubs.values():
+            try:
+                p.undeclare()
+            except zenoh.ZError:
+                pass
+        self._pubs.clear()
+
+
+def daemon_alive(session: zenoh.Session, keys: Keys, timeout_s: float = 1.0) -> bool:
+    """True when the daemon's liveliness token is visible from ``session``."""
+    for reply in session.liveliness().get(keys.alive, timeout=max(timeout_s, 0.05)):
+        if reply.ok is not None:
+            return True
+    return False
+
+
+def query_status(session: zenoh.Session, keys: Keys, timeout_s: float = 2.0) -> dict[str, Any] | None:
+    """The daemon's status document (first reply), or None if no daemon answered."""
+    for reply in session.get(keys.status, timeout=max(timeout_s, 0.05)):
+        if reply.ok is not None:
+            try:
+                return json.loads(reply.ok.payload.to_bytes())
+            except ValueError:
+                return None
+    return None
+
+
+# ------------------------------------------------------------------ small utilities
+def free_tcp_port(host: str = "127.0.0.1") -> int:
+    """A TCP port free on ``host`` right now (for tests and benchmarks)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
+def _socket_inodes(pid: int) -> set[int]:
+    out: set[int] = set()
+    fd_dir = f"/proc/{pid}/fd"
+    for fd in os.listdir(fd_dir):
+        try:
+            target = os.readlink(os.path.join(fd_dir, fd))
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            out.add(int(target[8:-1]))
+    return out
+
+
+def _hex_addr(text: str, v6: bool) -> str:
+    addr, port = text.split(":")
+    raw = bytes.fromhex(addr)
+    if v6:
+        raw = b"".join(raw[i:i + 4][::-1] for i in range(0, 16, 4))
+        host = socket.inet_ntop(socket.AF_INET6, raw)
+    else:
+        host = socket.inet_ntop(socket.AF_INET, raw[::-1])
+    return f"{host}:{int(port, 16)}"
+
+
+def bound_sockets(pid: int) -> list[dict[str, str]]:
+    """Every TCP socket in LISTEN state and every bound UDP socket of process ``pid``
+    (from /proc, Linux): ``[{"proto": "tcp", "local": "127.0.0.1:7447"}, …]``."""
+    inodes = _socket_inodes(pid)
+    out = []
+    for proto in ("tcp", "tcp6", "udp", "udp6"):
+        try:
+            with open(f"/proc/{pid}/net/{proto}") as fh:
+                lines = fh.read().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            cols = line.split()
+            if len(cols) < 10 or int(cols[9]) not in inodes:
+                continue
+            if proto.startswith("tcp") and cols[3] != "0A":   # 0A = LISTEN
+                continue
+            out.append({"proto": proto, "local": _hex_addr(cols[1], proto.endswith("6"))})
+    return out
+
+
+def is_loopback(hostport: str) -> bool:
+    host = hostport.rsplit(":", 1)[0].strip("[]")
+    return host == "::1" or host.startswith("127.") or host.startswith("::ffff:127.")
+

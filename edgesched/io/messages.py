@@ -1,0 +1,173 @@
+"""Conversion between validated message dicts and the slot records of ``edgesched.types``.
+
+``*_to_msg`` round every float to ``io.float_decimals`` (1e-6 m, m/s, rad, Mb, s) so that a
+message that goes through JSON gives back exactly the same arrays.  ``*_from_msg`` sort by id,
+so the order of entries inside a message never changes a result.  :func:`assemble` is the one
+place where a slot's parts become a :class:`~edgesched.types.SlotInput`: the in-process replay
+and the Zenoh daemon both call it, so they see identical inputs.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..config import Config, IoConfig, TaskConfig
+from ..types import SlotInput, Tasks, Uavs, Vehicles
+from .schemas import InputError
+
+INPUT_TOPICS: tuple[str, ...] = ("vehicles", "tasks", "uavs")
+
+_DECIMALS: int = IoConfig().float_decimals
+_DEFAULT_DEADLINE_S: float = TaskConfig().deadline_s
+
+
+def _r(a: np.ndarray) -> list:
+    """Floats rounded to 1e-6 as plain Python floats (-0.0 folded into 0.0)."""
+    return (np.round(np.asarray(a, dtype=float), _DECIMALS) + 0.0).tolist()
+
+
+def _rt(t: float) -> float:
+    return float(np.round(float(t), _DECIMALS) + 0.0)
+
+
+def _sorted_ids(ids: np.ndarray, topic: str, list_key: str, slot: int | None) -> np.ndarray:
+    """Permutation sorting ``ids``; duplicate ids → ``duplicate_id``."""
+    order = np.argsort(ids, kind="stable")
+    s = ids[order]
+    dup = np.flatnonzero(s[1:] == s[:-1])
+    if dup.size:
+        bad = int(s[dup[0]])
+        second = int(order[dup[0] + 1])
+        raise InputError("duplicate_id", f"id {bad} appears more than once", slot=slot,
+                         field=f"{list_key}[{second}].{'vehicle_id' if topic == 'tasks' else 'id'}",
+                         topic=topic)
+    return order
+
+
+# ------------------------------------------------------------------ vehicles
+def vehicles_to_msg(slot: int, t: float, v: Vehicles) -> dict[str, Any]:
+    order = np.argsort(v.ids, kind="stable")
+    ids = np.asarray(v.ids)[order].tolist()
+    x, y = _r(v.pos[order, 0]), _r(v.pos[order, 1])
+    vx, vy = _r(v.vel[order, 0]), _r(v.vel[order, 1])
+    hd = _r(v.heading[order])
+    road = np.asarray(v.road)[order].astype(int).tolist()
+    return {"slot": int(slot), "t": _rt(t), "vehicles": [
+        {"id": int(ids[i]), "x": x[i], "y": y[i], "vx": vx[i], "vy": vy[i], "heading": hd[i], "road": int(road[i])}
+        for i in range(len(ids))]}
+
+
+def vehicles_from_msg(d: Mapping[str, Any]) -> Vehicles:
+    """A validated ``vehicles`` message → :class:`Vehicles` sorted by id."""
+    items = d["vehicles"]
+    slot = d.get("slot")
+    ids = np.array([e["id"] for e in items], dtype=np.int64)
+    order = _sorted_ids(ids, "vehicles", "vehicles", slot)
+    items = [items[i] for i in order]
+    n = len(items)
+    pos = np.array([[e["x"], e["y"]] for e in items], dtype=float).reshape(n, 2)
+    vel = np.array([[e["vx"], e["vy"]] for e in items], dtype=float).reshape(n, 2)
+    heading = np.array([e["heading"] for e in items], dtype=float)
+    road = np.array([e["road"] for e in items], dtype=np.int64)
+    return Vehicles(ids=ids[order], pos=pos, vel=vel, heading=heading, road=road)
+
+
+# ------------------------------------------------------------------ tasks
+def tasks_to_msg(slot: int, t: float, vehicle_ids: np.ndarray, tasks: Tasks) -> dict[str, Any]:
+    """One entry per vehicle (size 0 = no task), sorted by vehicle id."""
+    vehicle_ids = np.asarray(vehicle_ids)
+    order = np.argsort(vehicle_ids, kind="stable")
+    size, dl = _r(tasks.size_mb[order]), _r(tasks.deadline_s[order])
+    ids = vehicle_ids[order].tolist()
+    return {"slot": int(slot), "t": _rt(t), "tasks": [
+        {"vehicle_id": int(ids[i]), "size_mb": size[i], "deadline_s": dl[i]} for i in range(len(ids))]}
+
+
+def tasks_from_msg(d: Mapping[str, Any], vehicle_ids: np.ndarray,
+                   default_deadline_s: float | None = None) -> Tasks:
+    """A validated ``tasks`` message → :class:`Tasks` aligned with ``vehicle_ids``.
+
+    Vehicles without an entry get size 0 and ``default_deadline_s`` (``tasks.deadline_s``);
+    an entry for a vehicle not in ``vehicle_ids`` → ``unknown_id``; two entries for one
+    vehicle → ``duplicate_id``.
+    """
+    slot = d.get("slot")
+    items = d["tasks"]
+    vehicle_ids = np.asarray(vehicle_ids, dtype=np.int64)
+    dl_default = _DEFAULT_DEADLINE_S if default_deadline_s is None else float(default_deadline_s)
+    size = np.zeros(len(vehicle_ids))
+    deadline = np.full(len(vehicle_ids), dl_default)
+    if not items:
+        return Tasks(size_mb=size, deadline_s=deadline)
+    tids = np.array([e["vehicle_id"] for e in items], dtype=np.int64)
+    _sorted_ids(tids, "tasks", "tasks", slot)
+    vorder = np.argsort(vehicle_ids, kind="stable")
+    sorted_v = vehicle_ids[vorder]
+    k = np.searchsorted(sorted_v, tids)
+    k_clip = np.minimum(k, max(len(sorted_v) - 1, 0))
+    known = (k < len(sorted_v)) & (sorted_v[k_clip] == tids) if len(sorted_v) else np.zeros(len(tids), bool)
+    if not known.all():
+        i = int(np.flatnonzero(~known)[0])
+        raise InputError("unknown_id", f"vehicle {int(tids[i])} is not among the slot's vehicles",
+                         slot=slot, field=f"tasks[{i}].vehicle_id", topic="tasks")
+    idx = vorder[k]
+    size[idx] = [e["size_mb"] for e in items]
+    deadline[idx] = [e["deadline_s"] for e in items]
+    return Tasks(size_mb=size, deadline_s=deadline)
+
+
+# ------------------------------------------------------------------ UAVs
+def uavs_to_msg(slot: int, t: float, u: Uavs) -> dict[str, Any]:
+    order = np.argsort(u.ids, kind="stable")
+    ids = np.asarray(u.ids)[order].tolist()
+    pos = np.asarray(u.pos, dtype=float).reshape(-1, 3)[order]
+    x, y, z = _r(pos[:, 0]), _r(pos[:, 1]), _r(pos[:, 2])
+    return {"slot": int(slot), "t": _rt(t), "uavs": [
+        {"id": int(ids[i]), "x": x[i], "y": y[i], "z": z[i]} for i in range(len(ids))]}
+
+
+def uavs_from_msg(d: Mapping[str, Any]) -> Uavs:
+    items = d["uavs"]
+    ids = np.array([e["id"] for e in items], dtype=np.int64)
+    order = _sorted_ids(ids, "uavs", "uavs", d.get("slot"))
+    pos = np.array([[items[i]["x"], items[i]["y"], items[i]["z"]] for i in order], dtype=float).reshape(-1, 3)
+    return Uavs(ids=ids[order], pos=pos)
+
+
+# ------------------------------------------------------------------ a slot
+def assemble(slot: int, parts: Mapping[str, Mapping[str, Any]], cfg: Config | None = None) -> SlotInput:
+    """Validated ``vehicles`` + ``tasks`` + ``uavs`` dicts → the slot's :class:`SlotInput`.
+
+    ``vehicles`` and ``tasks`` must carry ``slot``; ``uavs`` may be an earlier slot's report
+    (UAVs report on their own schedule).  Raises :class:`InputError` (``missing``,
+    ``wrong_slot``, ``duplicate_id``, ``unknown_id``).  ``t`` is the vehicles message's.
+    """
+    for topic in INPUT_TOPICS:
+        if topic not in parts or parts[topic] is None:
+            raise InputError("missing", f"no valid {topic} message for the slot", slot=slot,
+                             field=topic, topic=topic)
+    for topic in ("vehicles", "tasks"):
+        if int(parts[topic]["slot"]) != int(slot):
+            raise InputError("wrong_slot", f"message is for slot {parts[topic]['slot']}", slot=slot,
+                             field="slot", topic=topic)
+    if int(parts["uavs"]["slot"]) > int(slot):
+        raise InputError("wrong_slot", f"UAV report is for a later slot {parts['uavs']['slot']}",
+                         slot=slot, field="slot", topic="uavs")
+    vehicles = vehicles_from_msg(parts["vehicles"])
+    deadline = None if cfg is None else cfg.tasks.deadline_s
+    tasks = tasks_from_msg(parts["tasks"], vehicles.ids, deadline)
+    uavs = uavs_from_msg(parts["uavs"])
+    return SlotInput(slot=int(slot), t=float(parts["vehicles"]["t"]), vehicles=vehicles, tasks=tasks, uavs=uavs)
+
+
+def slot_inputs_equal(a: SlotInput, b: SlotInput) -> bool:
+    """Exact equality of two SlotInputs (every array bit-for-bit)."""
+    if a.slot != b.slot or a.t != b.t:
+        return False
+    pairs = [(a.vehicles.ids, b.vehicles.ids), (a.vehicles.pos, b.vehicles.pos), (a.vehicles.vel, b.vehicles.vel),
+             (a.vehicles.heading, b.vehicles.heading), (a.vehicles.road, b.vehicles.road),
+             (a.tasks.size_mb, b.tasks.size_mb), (a.tasks.deadline_s, b.tasks.deadline_s),
+             (a.uavs.ids, b.uavs.ids), (a.uavs.pos, b.uavs.pos)]
+    return all(x.shape == y.shape and x.dtype == y.dtype and np.array_equal(x, y) for x, y in pairs)

@@ -1,0 +1,580 @@
+"""MCAP files of JSON messages: input traces (``vehicles``, ``tasks``, ``uavs``) and results.
+
+Channels carry JSON Schema schemas (schema encoding ``jsonschema``, message encoding
+``json``, schema name = the schema's title, data = the schema file's bytes), so the files
+open in Foxglove.  A trace has one message per topic per slot, log time = publish time =
+slot × Δt in ns, and the metadata records ``scenario`` and ``config``.
+
+Reading never raises for bad data.  :func:`read_json_mcap` uses the summary's chunk index
+when the footer and summary are intact (their CRC checks out) — then a damaged chunk costs
+only that chunk — and otherwise scans the records from the start; a file cut anywhere
+yields every message that can still be decoded before the cut (a partial zstd chunk is
+decompressed up to its last complete block), then ONE ``truncated`` error.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import struct
+import zlib
+from collections import Counter
+from pathlib import Path
+from typing import Any, Iterator, Mapping
+
+import zstandard
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Chunk, Message, Metadata, Schema
+from mcap.stream_reader import breakup_chunk
+from mcap.writer import CompressionType, IndexType, Writer
+
+from .. import __version__
+from ..config import Config, ConfigError, IoConfig, from_dict
+from ..types import SlotInput
+from .messages import INPUT_TOPICS, assemble
+from .schemas import (InputError, check, dumps, name_for_title, parse_message, schema_bytes,
+                      schema_title, schema_version)
+
+MAGIC = b"\x89MCAP0\r\n"
+_FOOTER_LEN = 1 + 8 + 8 + 8 + 4          # opcode, length, summary_start, summary_offset_start, crc
+TRACE_TOPICS: dict[str, str] = {t: t for t in INPUT_TOPICS}   # topic → schema name
+RESULT_TOPICS: dict[str, str] = {"assignments": "assignments", "metrics": "metrics"}
+LIBRARY = f"edgesched/{__version__}"
+
+
+# ------------------------------------------------------------------ time
+def slot_ns(cfg: Config | None = None) -> int:
+    """Δt in integer nanoseconds."""
+    return int(round((cfg or Config()).fleet.slot_s * 1e9))
+
+
+def slot_time_ns(slot: int, cfg: Config | None = None) -> int:
+    """log_time / publish_time of a slot's messages: slot × Δt in ns."""
+    return int(slot) * slot_ns(cfg)
+
+
+def slot_of_time_ns(t_ns: int, cfg: Config | None = None) -> int:
+    step = slot_ns(cfg)
+    return int((int(t_ns) + step // 2) // step)
+
+
+# ------------------------------------------------------------------ writing
+class JsonMcapWriter:
+    """An MCAP file of JSON messages, one channel per topic, each with its JSON Schema.
+
+    ``topics`` maps topic → schema name (of ``SCHEMA_NAMES``); ``metadata`` maps a record
+    name → ``{str: str}``, written first (so a truncated file still has it).  Writer options
+    are fixed (zstd chunks of ``io.mcap_chunk_bytes``, full index, CRCs, no wall-clock), so
+    the same calls give byte-identical files.  ``write`` validates ``obj`` against the
+    topic's schema unless ``validate=False``.  On leaving a ``with`` block, even by an
+    exception, the file is finished (footer and summary written)."""
+
+    def __init__(self, path: str | os.PathLike, topics: Mapping[str, str],
+                 metadata: Mapping[str, Mapping[str, str]] | None = None, *,
+                 chunk_bytes: int | None = None, validate: bool = True) -> None:
+        self.path = Path(path)
+        self._validate = validate
+        for name, record in (metadata or {}).items():
+            bad = [k for k, v in record.items() if not isinstance(k, str) or not isinstance(v, str)]
+            if bad:
+                raise TypeError(f"metadata {name!r}: keys and values must be str ({bad[0]!r})")
+        for sname in topics.values():
+            schema_bytes(sname)   # KeyError for an unknown schema, before the file is created
+        self._fh = open(self.path, "wb")
+        self._w = Writer(self._fh, chunk_size=chunk_bytes or IoConfig().mcap_chunk_bytes,
+                         compression=CompressionType.ZSTD, index_types=IndexType.ALL,
+                         repeat_channels=True, repeat_schemas=True, use_chunking=True,
+                         use_statistics=True, use_summary_offsets=True, enable_crcs=True,
+                         enable_data_crcs=False)
+        self._w.start(profile="", library=LIBRARY)
+        for name, record in (metadata or {}).items():
+            self._w.add_metadata(name, dict(sorted(record.items())))
+        schema_ids: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._schema_of: dict[str, str] = dict(topics)
+        self._seq: Counter = Counter()
+        for topic, sname in topics.items():
+            if sname not in schema_ids:
+                schema_ids[sname] = self._w.register_schema(schema_title(sname), "jsonschema", schema_bytes(sname))
+            self._channels[topic] = self._w.register_channel(topic, "json", schema_ids[sname])
+        self.count = 0
+        self._closed = False
+
+    def write(self, topic: str, obj: Mapping[str, Any], log_time_ns: int) -> None:
+        """Canonical JSON of ``obj`` (numpy values allowed); what is validated is the payload
+        exactly as readers will decode it.  Raises InputError if it breaks the schema."""
+        payload = dumps(obj)
+        if self._validate:
+            check(self._schema_of[topic], json.loads(payload), topic)
+        self.write_raw(topic, payload, log_time_ns)
+
+    def write_raw(self, topic: str, payload: bytes, log_time_ns: int) -> None:
+        """Write already-encoded JSON bytes (e.g. a bus payload as received)."""
+        cid = self._channels[topic]
+        self._w.add_message(cid, log_time=int(log_time_ns), data=bytes(payload),
+                            publish_time=int(log_time_ns), sequence=self._seq[topic] & 0xFFFFFFFF)
+        self._seq[topic] += 1
+        self.count += 1
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._w.finish()
+        finally:
+            self._fh.close()
+
+    def __enter__(self) -> "JsonMcapWriter":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def trace_metadata(cfg: Config, **scenario: Any) -> dict[str, dict[str, str]]:
+    """The ``scenario`` (values str, lists as canonical JSON) and ``config`` metadata records."""
+    from ..config import config_hash, to_json
+
+    def s(v: Any) -> str:
+        return v if isinstance(v, str) else dumps(v).decode()
+
+    return {"scenario": {k: s(v) for k, v in scenario.items()},
+            "config": {"json": to_json(cfg), "hash": config_hash(cfg)}}
+
+
+# ------------------------------------------------------------------ low-level reading
+# Events of the record scanner: ("message", topic, log_time, data), ("channel", topic,
+# message_encoding, schema_name, schema_encoding, schema_data), ("metadata", name, dict),
+# ("error", InputError).  Topics/channels come before their messages.
+
+def _err(kind: str, msg: str, time_ns: int | None = None) -> tuple:
+    return ("error", InputError(kind, msg, time_ns=time_ns))
+
+
+class _Channels:
+    def __init__(self) -> None:
+        self.schemas: dict[int, Schema] = {}
+        self.channels: dict[int, Channel] = {}
+
+    def add(self, rec: Any) -> tuple | None:
+        if isinstance(rec, Schema):
+            self.schemas[rec.id] = rec
+        elif isinstance(rec, Channel) and rec.id not in self.channels:
+            self.channels[rec.id] = rec
+            sch = self.schemas.get(rec.schema_id)
+            return ("channel", rec.topic, rec.message_encoding, sch.name if sch else "",
+                    sch.encoding if sch else "", sch.data if sch else b"")
+        return None
+
+
+def _chunk_events(records: list, chans: _Channels, where: str, time_ns: int | None) -> Iterator[tuple]:
+    unknown = 0
+    for rec in records:
+        if isinstance(rec, Message):
+            ch = chans.channels.get(rec.channel_id)
+            if ch is None:
+                unknown += 1
+                continue
+            yield ("message", ch.topic, rec.log_time, rec.data)
+        else:
+            ev = chans.add(rec)
+            if ev:
+                yield ev
+    if unknown:
+        yield _err("corrupt", f"{unknown} message(s) in {where} refer to an unknown channel", time_ns)
+
+
+def _parse_inner(data: bytes) -> list:
+    """Records of (possibly partial) decompressed chunk data, up to the first incomplete one."""
+    out: list = []
+    pos, n = 0, len(data)
+    while pos + 9 <= n:
+        opcode, length = struct.unpack_from("<BQ", data, pos)
+        if pos + 9 + length > n:
+            break
+        body = ReadDataStream(io.BytesIO(data[pos + 9:pos + 9 + length]))
+        try:
+            if opcode == Opcode.MESSAGE:
+                out.append(Message.read(body, length))
+            elif opcode == Opcode.CHANNEL:
+                out.append(Channel.read(body))
+            elif opcode == Opcode.SCHEMA:
+                out.append(Schema.read(body))
+        except Exception:  # noqa: BLE001 - keep what came before
+            break
+        pos += 9 + length
+    return out
+
+
+def _partial_chunk(body: bytes) -> list:
+    """Messages recoverable from the start of a chunk record cut short."""
+    try:
+        hdr = 8 + 8 + 8 + 4
+        (clen,) = struct.unpack_from("<I", body, hdr)
+        comp = body[hdr + 4:hdr + 4 + clen].decode()
+        data = body[hdr + 4 + clen + 8:]
+        if comp == "zstd":
+            raw = zstandard.ZstdDecompressor().decompressobj().decompress(data)
+        elif comp == "":
+            raw = data
+        elif comp == "lz4":
+            import lz4.frame
+            raw = lz4.frame.LZ4FrameDecompressor().decompress(data)
+        else:
+            return []
+        return _parse_inner(raw)
+    except Exception:  # noqa: BLE001 - a cut chunk recovers what it can
+        return []
+
+
+def _summary_ok(fh: io.BufferedReader, size: int) -> bool:
+    """Footer present, trailing magic intact and the summary CRC (if any) matches."""
+    if size < 8 + _FOOTER_LEN + 8:
+        return False
+    fh.seek(size - 8 - _FOOTER_LEN)
+    tail = fh.read(_FOOTER_LEN + 8)
+    if tail[-8:] != MAGIC or tail[0] != Opcode.FOOTER:
+        return False
+    summary_start, _, crc = struct.unpack_from("<QQI", tail, 9)
+    if summary_start == 0 or summary_start >= size - 8 - _FOOTER_LEN:
+        return False
+    if crc == 0:
+        return True
+    fh.seek(summary_start)
+    covered = fh.read(size - 8 - 4 - summary_start)
+    return zlib.crc32(covered) == crc
+
+
+def _indexed(fh: io.BufferedReader, size: int) -> Iterator[tuple] | None:
+    """Events via the summary's chunk and metadata indexes, or None if the summary is unusable."""
+    try:
+        if not _summary_ok(fh, size):
+            return None
+        fh.seek(0)
+        summary = SeekingReader(fh).get_summary()
+        if summary is None or not summary.chunk_indexes:
+            return None
+        chunk_indexes = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+        metadata_indexes = sorted(summary.metadata_indexes, key=lambda m: m.offset)
+        if any(c.chunk_start_offset + c.chunk_length > size for c in chunk_indexes):
+            return None
+    except Exception:  # noqa: BLE001 - any damage: fall back to the streaming scan
+        return None
+
+    def events() -> Iterator[tuple]:
+        chans = _Channels()
+        for sch in summary.schemas.values():
+            chans.schemas[sch.id] = sch
+        for ch in sorted(summary.channels.values(), key=lambda c: c.id):
+            ev = chans.add(ch)
+            if ev:
+                yield ev
+        for mi in metadata_indexes:
+            try:
+                fh.seek(mi.offset)
+                opcode, length = struct.unpack("<BQ", fh.read(9))
+                if opcode != Opcode.METADATA or 9 + length != mi.length:
+                    raise ValueError(f"no metadata record at offset {mi.offset}")
+                rec = Metadata.read(ReadDataStream(io.BytesIO(fh.read(length))))
+                yield ("metadata", rec.name, rec.metadata)
+            except Exception as exc:  # noqa: BLE001
+                yield _err("corrupt", f"metadata record at offset {mi.offset}: {exc}")
+        for ci in chunk_indexes:
+            where = f"chunk at offset {ci.chunk_start_offset}"
+            try:
+                fh.seek(ci.chunk_start_offset)
+                opcode, length = struct.unpack("<BQ", fh.read(9))
+                if opcode != Opcode.CHUNK or 9 + length != ci.chunk_length:
+                    raise ValueError("chunk record does not match its index")
+                chunk = Chunk.read(ReadDataStream(io.BytesIO(fh.read(length))))
+                records = breakup_chunk(chunk, validate_crc=True)
+            except Exception as exc:  # noqa: BLE001 - this chunk is lost, the others go on
+                yield _err("corrupt", f"{where} (log time {ci.message_start_time}..{ci.message_end_time} ns) "
+                           f"unreadable: {exc}", ci.message_start_time)
+                continue
+            yield from _chunk_events(records, chans, where, ci.message_start_time)
+
+    return events()
+
+
+def _scan(fh: io.BufferedReader, size: int) -> Iterator[tuple]:
+    """Events by reading records in order from the start (damaged or missing summary)."""
+    fh.seek(size - 8 if size >= 16 else 0)
+    tail_intact = size >= 16 and fh.read(8) == MAGIC
+    chans = _Channels()
+    pos = 8
+    last_time: int | None = None
+    fh.seek(pos)
+    while True:
+        if size - pos < 9:
+            yield _err("truncated", f"file ends at byte {size} before the footer", last_time)
+            return
+        opcode, length = struct.unpack("<BQ", fh.read(9))
+        body_at = pos + 9
+        if body_at + length > size:
+            if tail_intact:
+                yield _err("corrupt", f"record at byte {pos} (opcode {opcode:#x}) claims {length} bytes, "
+                           f"past the end of the file", last_time)
+                return
+            if opcode == Opcode.CHUNK:
+                for ev in _chunk_events(_partial_chunk(fh.read(size - body_at)), chans,
+                                        f"cut chunk at byte {pos}", last_time):
+                    if ev[0] == "message":
+                        last_time = ev[2]
+                    yield ev
+            yield _err("truncated", f"file cut at byte {size} inside a record starting at byte {pos}", last_time)
+            return
+        if opcode == 0 or (opcode > Opcode.DATA_END and opcode < 0x80):
+            yield _err("corrupt", f"invalid record opcode {opcode:#x} at byte {pos}", last_time)
+            return
+        body = fh.read(length)
+        pos = body_at + length
+        try:
+            stream = ReadDataStream(io.BytesIO(body))
+            if opcode == Opcode.CHUNK:
+                chunk = Chunk.read(stream)
+                try:
+                    records = breakup_chunk(chunk, validate_crc=True)
+                except Exception as exc:  # noqa: BLE001 - framing is intact: skip this chunk
+                    yield _err("corrupt", f"chunk at byte {pos - length - 9} "
+                               f"(log time {chunk.message_start_time}..{chunk.message_end_time} ns) "
+                               f"unreadable: {exc}", chunk.message_start_time)
+                    continue
+                for ev in _chunk_events(records, chans, f"chunk at byte {pos - length - 9}", chunk.message_start_time):
+                    if ev[0] == "message":
+                        last_time = ev[2]
+                    yield ev
+            elif opcode == Opcode.MESSAGE:
+                msg = Message.read(stream, length)
+                last_time = msg.log_time
+                yield from _chunk_events([msg], chans, f"message at byte {body_at - 9}", msg.log_time)
+            elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
+                rec = Schema.read(stream) if opcode == Opcode.SCHEMA else Channel.read(stream)
+                ev = chans.add(rec)
+                if ev:
+                    yield ev
+            elif opcode == Opcode.METADATA:
+                rec = Metadata.read(stream)
+                yield ("metadata", rec.name, rec.metadata)
+            elif opcode == Opcode.FOOTER:
+                fh.seek(pos)
+                end = fh.read(8)
+                if end != MAGIC:
+                    yield _err("truncated" if len(end) < 8 else "corrupt",
+                               f"no closing magic after the footer at byte {body_at - 9}", last_time)
+                return
+        except Exception as exc:  # noqa: BLE001 - a garbled record; its length frames the next one
+            yield _err("corrupt", f"record at byte {body_at - 9} (opcode {opcode:#x}) unreadable: {exc}", last_time)
+
+
+def _events(path: str | os.PathLike) -> Iterator[tuple]:
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"MCAP file not found: {p}")
+    with open(p, "rb") as fh:
+        size = os.fstat(fh.fileno()).st_size
+        head = fh.read(8)
+        if head != MAGIC:
+            if len(head) < 8 and MAGIC.startswith(head):
+                yield _err("truncated", f"file of {size} bytes ends inside the MCAP magic")
+            else:
+                yield _err("corrupt", "not an MCAP file (bad magic)")
+            return
+        indexed = _indexed(fh, size)
+        yield from (indexed if indexed is not None else _scan(fh, size))
+
+
+# ------------------------------------------------------------------ public reading
+def read_json_mcap(path: str | os.PathLike) -> Iterator[tuple[str, int, bytes] | InputError]:
+    """``(topic, log_time_ns, payload_bytes)`` for every message in file order, and an
+    :class:`InputError` (``truncated`` / ``corrupt``) where data is damaged.  Raises only
+    ``FileNotFoundError`` for a missing file."""
+    for ev in _events(path):
+        if ev[0] == "message":
+            yield ev[1], ev[2], ev[3]
+        elif ev[0] == "error":
+            yield ev[1]
+
+
+def read_metadata(path: str | os.PathLike) -> dict[str, dict[str, str]]:
+    """Metadata records by name (what could be read; damaged records are skipped)."""
+    out: dict[str, dict[str, str]] = {}
+    for ev in _events(path):
+        if ev[0] == "metadata":
+            out.setdefault(ev[1], dict(ev[2]))
+    return out
+
+
+def config_from_metadata(meta: Mapping[str, Mapping[str, str]]) -> Config | None:
+    """The Config recorded in a file's ``config`` metadata, or None if absent or unreadable."""
+    try:
+        return from_dict(json.loads(meta["config"]["json"]))
+    except (KeyError, ValueError, TypeError, ConfigError):
+        return None
+
+
+class _SlotGrouper:
+    """Groups validated messages into slots (file order), yielding SlotInputs and errors.
+
+    Only valid messages move the current slot; an invalid message is reported with its
+    slot (the payload's, else the log time's) and only silences the slot's "missing" error."""
+
+    def __init__(self, cfg: Config, max_bytes: int | None) -> None:
+        self.cfg = cfg
+        self.max_bytes = max_bytes
+        self.slot: int | None = None
+        self.parts: dict[str, dict] = {}
+        self.failed: set[tuple[int, str]] = set()
+        self.last_uavs: dict | None = None
+        self.done_upto = -1
+
+    def _flush(self) -> Iterator[SlotInput | InputError]:
+        slot, parts = self.slot, self.parts
+        self.slot, self.parts = None, {}
+        if slot is None:
+            return
+        self.done_upto = slot
+        failed = {t for s, t in self.failed if s == slot}
+        self.failed = {(s, t) for s, t in self.failed if s > slot}
+        if "uavs" in parts:
+            self.last_uavs = parts["uavs"]
+        for topic in ("vehicles", "tasks"):
+            if topic not in parts:
+                if topic not in failed:  # an invalid one was reported already
+                    yield InputError("missing", f"slot has no {topic} message", slot=slot, field=topic, topic=topic)
+                return
+        if "uavs" not in parts:
+            if self.last_uavs is None:
+                if "uavs" not in failed:
+                    yield InputError("missing", "no UAV positions reported yet", slot=slot, field="uavs", topic="uavs")
+                return
+            parts = {**parts, "uavs": self.last_uavs}
+        try:
+            yield assemble(slot, parts, self.cfg)
+        except InputError as exc:
+            yield exc
+
+    def message(self, topic: str, t_ns: int, data: bytes) -> Iterator[SlotInput | InputError]:
+        if topic not in INPUT_TOPICS:
+            return
+        try:
+            obj = parse_message(topic, data, self.max_bytes, topic)
+        except InputError as exc:
+            slot = exc.slot if exc.slot is not None else slot_of_time_ns(t_ns, self.cfg)
+            self.failed.add((slot, topic))
+            yield InputError(exc.kind, exc.message, slot=slot, field=exc.field, topic=topic, time_ns=t_ns)
+            return
+        slot = int(obj["slot"])
+        if slot <= self.done_upto or (self.slot is not None and slot < self.slot):
+            yield InputError("wrong_slot", f"message for slot {slot} arrived after slot "
+                             f"{max(self.done_upto, -1 if self.slot is None else self.slot)}",
+                             slot=slot, field="slot", topic=topic, time_ns=t_ns)
+            return
+        if self.slot is not None and slot > self.slot:
+            yield from self._flush()
+        self.slot = slot
+        if topic in self.parts:
+            yield InputError("duplicate_message", f"second {topic} message for the slot (kept the first)",
+                             slot=slot, topic=topic, time_ns=t_ns)
+            return
+        self.parts[topic] = obj
+
+    def error(self, err: InputError) -> Iterator[SlotInput | InputError]:
+        if err.slot is None and err.time_ns is not None:
+            err.slot = slot_of_time_ns(err.time_ns, self.cfg)
+        if err.kind == "truncated":
+            # The slot being read when the file was cut counts only if it is complete.
+            if self.slot is not None and not all(t in self.parts for t in INPUT_TOPICS):
+                err.slot = self.slot
+                self.slot, self.parts = None, {}
+            else:
+                yield from self._flush()
+        yield err
+
+    def end(self) -> Iterator[SlotInput | InputError]:
+        yield from self._flush()
+
+
+def _slots_from_events(events: Iterator[tuple], cfg: Config, max_bytes: int | None,
+                       counts: Counter | None = None) -> Iterator[SlotInput | InputError]:
+    g = _SlotGrouper(cfg, max_bytes)
+    for ev in events:
+        if ev[0] == "message":
+            if counts is not None:
+                counts[ev[1]] += 1
+            yield from g.message(ev[1], ev[2], ev[3])
+        elif ev[0] == "error":
+            yield from g.error(ev[1])
+    yield from g.end()
+
+
+def iter_slots(path: str | os.PathLike, cfg: Config | None = None,
+               max_bytes: int | None = None) -> Iterator[SlotInput | InputError]:
+    """The trace's slots in order: a :class:`SlotInput` per good slot, an :class:`InputError`
+    for every bad message (naming slot and field) or damaged stretch of the file.
+
+    Each slot needs a valid ``vehicles`` and ``tasks`` message; ``uavs`` may be absent after
+    the first UAV report (the last report holds).  A slot whose vehicles or tasks message is
+    invalid is skipped; the others go on.  Other topics are ignored."""
+    cfg = cfg or Config()
+    yield from _slots_from_events(_events(path), cfg, cfg.io.max_message_bytes if max_bytes is None else max_bytes)
+
+
+def trace_info(path: str | os.PathLike, cfg: Config | None = None) -> dict[str, Any]:
+    """Summary of a trace: slots, duration, fleet sizes, per-slot load, topics, metadata, errors."""
+    events = list(_events(path))
+    meta: dict[str, dict[str, str]] = {}
+    for ev in events:
+        if ev[0] == "metadata":
+            meta.setdefault(ev[1], dict(ev[2]))
+    rec_cfg = config_from_metadata(meta)
+    cfg = cfg or rec_cfg or Config()
+    counts: Counter = Counter()
+    slots: list[SlotInput] = []
+    errors: list[InputError] = []
+    for item in _slots_from_events(iter(events), cfg, cfg.io.max_message_bytes, counts):
+        (errors if isinstance(item, InputError) else slots).append(item)
+    topics: dict[str, dict[str, Any]] = {}
+    for ev in events:
+        if ev[0] != "channel":
+            continue
+        _, topic, msg_enc, sname, senc, sdata = ev
+        version = None
+        try:
+            version = json.loads(sdata).get("version")
+        except Exception:  # noqa: BLE001 - a foreign or damaged schema
+            pass
+        known = name_for_title(sname)
+        topics[topic] = {"messages": counts.get(topic, 0), "message_encoding": msg_enc, "schema": sname,
+                         "schema_encoding": senc, "schema_version": version,
+                         "schema_current": known is not None and schema_bytes(known) == sdata,
+                         "schema_current_version": schema_version(known) if known else None}
+    loads = [float(s.tasks.size_mb.sum()) for s in slots]
+    nv = [len(s.vehicles) for s in slots]
+    nu = [len(s.uavs.ids) for s in slots]
+    step_s = cfg.fleet.slot_s
+
+    def mm(xs: list) -> dict[str, float] | None:
+        return {"min": min(xs), "mean": round(sum(xs) / len(xs), 6), "max": max(xs)} if xs else None
+
+    by_kind = Counter(e.kind for e in errors)
+    return {
+        "path": str(path),
+        "bytes": Path(path).stat().st_size,
+        "slots": len(slots),
+        "first_slot": slots[0].slot if slots else None,
+        "last_slot": slots[-1].slot if slots else None,
+        "duration_s": round((slots[-1].slot - slots[0].slot + 1) * step_s, 6) if slots else 0.0,
+        "vehicles": mm(nv),
+        "uavs": mm(nu),
+        "load_mb": mm(loads),
+        "topics": topics,
+        "metadata": meta,
+        "config_recorded": rec_cfg is not None,
+        "errors": [e.to_dict() for e in errors],
+        "error_counts": dict(sorted(by_kind.items())),
+    }
