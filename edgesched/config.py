@@ -169,23 +169,26 @@ class WeightsConfig:
     energy_fig_flight: float = c(0.3, PAPER_TEXT, "", "energy-figure weight, flight")
     energy_fig_compute: float = c(1.0, PAPER_TEXT, "", "energy-figure weight, computation")
     energy_fig_comm: float = c(100.0, PAPER_TEXT, "", "energy-figure weight, communication")
-    omega_h: float = c(0.02, TUNED, "1/m", "R_t altitude weight ω_h")
-    omega_e: float = c(0.001, TUNED, "1/J", "R_t flight-energy weight ω_e")
+    omega_h: float = c(0.02, ASSUME + ": the 50 m altitude band of one UAV = 1 covered vehicle", "1/m", "R_t altitude weight ω_h")
+    omega_e: float = c(0.001, ASSUME + ": one UAV hovering 1 s (178 J) = 0.18 covered vehicle", "1/J", "R_t flight-energy weight ω_e")
 
 
 @dataclass(frozen=True)
 class SocpConfig:
-    beta1: float = c(1.0, TUNED, "", "weight of the load-weighted coverage slack Σ r")
-    beta2: float = c(1.0, TUNED, "", "weight of the distance penalty Σ N")
-    beta3: float = c(0.02, TUNED, "1/m", "weight of the altitude z")
-    w_eng: float = c(1.0, TUNED, "", "energy cost weight")
-    c_xy: float = c(0.002, TUNED, "1/m²", "horizontal energy coefficient")
-    c_up: float = c(0.02, TUNED, "1/m", "ascent energy coefficient")
-    c_down: float = c(0.005, TUNED, "1/m", "descent energy coefficient")
-    m_linear_m: float = c(60.0, TUNED, "m", "localized big-M of the coverage SOC")
-    n_max_m: float = c(100.0, TUNED, "m", "upper bound of N_j")
-    r_min: float = c(-16.0, TUNED, "Mb²", "lower bound of r_j (= -(2·2 Mb)²)")
-    max_sensed: int = c(64, IMPL, "", "vehicles per DPP problem (padded)")
+    # Tuned by random search (200 draws) then a grid (128) on synthetic traces of the trace
+    # generator (seeds 11-32, 50 and 100 vehicles; never the held-out seeds 1, 2), scored
+    # by R_t; checked on fresh seeds 41-52.  See benchmarks/trajectory.py.
+    beta1: float = c(1.0, TUNED + ": scale of the objective (fixed)", "1/Mb²", "weight of the load-weighted coverage slack Σ r")
+    beta2: float = c(1.0, TUNED + ": R_t flat for β2 in [0.2, 4]", "1/m", "weight of the distance penalty Σ N")
+    beta3: float = c(0.005, TUNED + ": grid 0.005-0.02, best R_t", "1/m", "weight of the altitude z")
+    w_eng: float = c(1.0, TUNED + ": scale of J_eng (fixed; c_* tuned)", "", "energy cost weight")
+    c_xy: float = c(3e-4, TUNED + ": grid 1e-4-1e-3, best R_t", "1/m²", "horizontal energy coefficient (μ of eq. taylor_ph)")
+    c_up: float = c(0.015, TUNED + ": grid 0.003-0.03, best R_t", "1/m", "ascent energy coefficient")
+    c_down: float = c(0.0045, TUNED + ": 0.3 c_up (descent recovery α = 0.3)", "1/m", "descent energy coefficient")
+    m_linear_m: float = c(40.0, TUNED + ": grid 40/50, 40 slightly better", "m", "localized big-M of the coverage SOC")
+    n_max_m: float = c(100.0, IMPL + ": loose bound; keeps every sensed SOC feasible", "m", "upper bound of N_j")
+    r_min: float = c(-16.0, IMPL + ": -(2 · max task size 2 Mb)², never binding", "Mb²", "lower bound of r_j")
+    max_sensed: int = c(64, IMPL, "", "most vehicles in one UAV's problem (more sensed: heaviest, then nearest)")
     masking: bool = c(True, PAPER_TEXT, "", "mask vehicles covered by earlier UAVs")
     fixed_altitude_m: float = c(50.0, PAPER_TEXT + " (Fig. position_coverage)", "m", "altitude of socp-fixed-alt")
     safety_margin_m: float = c(1e-3, IMPL, "m", "margin the SOCP keeps inside d_min, move limits and bounds")
@@ -211,6 +214,22 @@ class ResourceConfig:
     noise_std: float = c(0.15, IMPL, "", "Gaussian exploration noise")
     batch_size: int = c(64, IMPL, "", "mini-batch B_batch")
     buffer_size: int = c(20000, IMPL, "", "replay buffer capacity")
+    q_ref_db: float = c(30.0, IMPL + ": ≈ median V2I mean per-RB gain at 0 dBm over noise (G2A ≈ 35…39 dB)", "dB",
+                        "channel quality Q = (mean per-RB gain − q_ref_db) / q_scale_db, clipped to ±q_clip")
+    q_scale_db: float = c(20.0, IMPL + ": ≈ spread of the V2I mean gain (8 dB shadowing + path loss over the area)", "dB",
+                          "scale of the channel-quality feature")
+    q_clip: float = c(3.0, IMPL, "", "clip of the normalised channel quality (a missing G2A link has Q = 0, z = 0)")
+    action_eps: float = c(1e-3, IMPL, "", "noisy actions are clipped into [eps, 1 − eps]")
+    hidden_layers: int = c(2, IMPL, "", "hidden layers of the actor MLP (LayerNorm + ReLU each)")
+    updates_per_slot: int = c(1, PAPER_TEXT + " (Algorithm 1: one update per slot)", "", "gradient steps per stored transition")
+    grad_clip: float = c(1.0, IMPL, "", "gradient-norm clip of actor and critic updates")
+    reward_per_task: bool = c(True, IMPL + ": with γ = 0 a per-slot positive scale leaves each slot's best action unchanged", "",
+                              "learn from r / (active tasks of the slot); the buffer stores r = −Ψ_drl itself")
+    torch_threads: int = c(1, IMPL + ": deterministic, leaves the second core to the pipeline", "", "torch.set_num_threads")
+    train_trajectory: str = c("socp", IMPL + ": the default pipeline's stage, so training sees deployment coverage", "",
+                              "trajectory stage used by `edgesched train`")
+    train_macro: str = c("none", IMPL + ": reward decoupling makes the macro stage irrelevant to the stored reward", "",
+                         "macro stage used by `edgesched train`")
 
 
 @dataclass(frozen=True)
@@ -240,6 +259,69 @@ class LlmConfig:
 
 
 @dataclass(frozen=True)
+class MadqnConfig:
+    """MADQN trajectory baseline (paper §V: MADQN-Traj, Full-MADRL), ``edgesched/agents/madqn.py``."""
+    checkpoint: str = c("models/madqn.pt", IMPL, "", "MADQN Q-network checkpoint")
+    grid_cells: int = c(7, IMPL, "", "observation grid: cells per side over ±s_r around the UAV")
+    diagonal_moves: bool = c(True, IMPL, "", "move set: hover, ±x, ±y, ±z and the 4 horizontal diagonals (l_max^h each)")
+    count_scale: float = c(4.0, IMPL, "vehicles", "grid vehicle counts are divided by this")
+    load_scale_mb: float = c(4.0, IMPL, "Mb", "grid task loads are divided by this")
+    hidden: int = c(128, IMPL, "", "hidden width of the Q-network")
+    hidden_layers: int = c(2, IMPL, "", "hidden layers of the Q-network (ReLU)")
+    lr: float = c(5e-4, IMPL, "", "Adam learning rate")
+    gamma: float = c(0.9, IMPL + ": positions carry over between slots", "", "discount γ")
+    batch_size: int = c(128, IMPL, "", "mini-batch of per-UAV transitions")
+    buffer_size: int = c(100000, IMPL, "", "replay buffer capacity (per-UAV transitions)")
+    tau: float = c(0.005, IMPL, "", "soft target-network update τ")
+    eps_start: float = c(1.0, IMPL, "", "ε-greedy exploration at the start of training")
+    eps_end: float = c(0.05, IMPL, "", "ε-greedy floor")
+    eps_decay_slots: int = c(15000, IMPL, "slots", "slots over which ε decays linearly")
+    updates_per_slot: int = c(2, IMPL, "", "gradient steps per slot")
+    grad_clip: float = c(10.0, IMPL, "", "gradient-norm clip")
+    reward_scale: float = c(0.2, IMPL, "", "per-UAV R_t share is multiplied by this for learning")
+    torch_threads: int = c(1, IMPL + ": deterministic, leaves the second core to the pipeline", "", "torch.set_num_threads")
+    train_resources: str = c("static", IMPL + ": R_t depends on positions only, so training needs no DDPG checkpoint",
+                             "", "resources stage used by `edgesched train --agent madqn`")
+
+
+@dataclass(frozen=True)
+class MaddpgConfig:
+    """MADDPG offloading baseline (paper §V: MADDPG-Task, Full-MADRL), ``edgesched/agents/maddpg.py``."""
+    checkpoint: str = c("models/maddpg.pt", IMPL, "", "MADDPG actor/critic checkpoint")
+    hidden: int = c(64, IMPL, "", "hidden width of actor and critic")
+    hidden_layers: int = c(2, IMPL, "", "hidden layers of the actor MLP")
+    actor_lr: float = c(5e-4, IMPL, "", "actor learning rate")
+    critic_lr: float = c(1e-3, IMPL, "", "critic learning rate")
+    tau: float = c(0.01, IMPL, "", "soft target update τ (target critic used for logging only: γ = 0)")
+    noise_std: float = c(0.5, IMPL, "", "Gaussian exploration noise on the actor's logits")
+    batch_size: int = c(32, IMPL, "", "mini-batch of slot transitions")
+    buffer_size: int = c(20000, IMPL, "", "replay buffer capacity (offloading decisions)")
+    updates_per_call: int = c(1, IMPL, "", "gradient steps per offloading decision")
+    grad_clip: float = c(1.0, IMPL, "", "gradient-norm clip")
+    min_share: float = c(0.01, IMPL + ": a softmax never gives exactly 0", "",
+                         "shares below this are dropped and the rest renormalised (no sliver behind a full queue)")
+    rate_ref_bps: float = c(1e6, IMPL, "bit/s", "rate feature = log10(R / rate_ref_bps), clipped to ±3")
+    time_clip: float = c(5.0, IMPL, "", "branch-time features (in T_max) are clipped to this")
+    torch_threads: int = c(1, IMPL + ": deterministic, leaves the second core to the pipeline", "", "torch.set_num_threads")
+    train_resources: str = c("ddpg", IMPL + ": the resources stage of MADDPG-Task and Full-MADRL", "",
+                             "resources stage used by `edgesched train --agent maddpg`")
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """``edgesched eval`` (paper §V), ``edgesched/evaluation.py``."""
+    seed_base: int = c(1000, IMPL + ": training uses seeds 100 … 999, held-out traces 1 and 2", "",
+                       "evaluation trace k of a run uses generator seed seed_base + k")
+    alloc_load_mb: float = c(30.0, PAPER_TEXT + " (Figs. AoIOver, DistOver: moderate load)", "Mb",
+                             "load of the single-slot allocation views")
+    alloc_omega2: list = c([0.001, 0.02], PAPER, "1/J", "ω2 of the two single-slot allocation views")
+    alloc_slot: int = c(5, IMPL + ": a few slots in, queue history and UAV positions have settled", "",
+                        "slot shown in the allocation views")
+    alloc_method: str = c("proposed", PAPER_TEXT, "", "method of the allocation views (falls back to the first LP method run)")
+    alloc_max_vehicles: int = c(20, IMPL, "", "vehicles with a task shown in the allocation views")
+
+
+@dataclass(frozen=True)
 class BusConfig:
     prefix: str = c("edgesched", IMPL, "", "key-expression prefix")
     cell: str = c("cell0", IMPL, "", "cell name")
@@ -258,6 +340,7 @@ class BusConfig:
     poll_ms: float = c(50.0, IMPL, "ms", "the slot loop wakes at least this often (deadlines, watchdog, stop)")
     lockstep_timeout_s: float = c(10.0, IMPL, "s", "replay --publish --fast: wait this long for a slot's assignment")
     wait_daemon_s: float = c(15.0, IMPL, "s", "replay --publish: wait this long for the daemon's liveliness token")
+    connect_timeout_s: float = c(15.0, IMPL, "s", "a client session keeps trying its connect endpoints this long at start")
     readahead_slots: int = c(8, IMPL, "slots", "replay --publish: slots read ahead of the publisher")
 
 
@@ -284,6 +367,9 @@ class Config:
     lp: LpConfig = field(default_factory=LpConfig)
     resources: ResourceConfig = field(default_factory=ResourceConfig)
     llm: LlmConfig = field(default_factory=LlmConfig)
+    madqn: MadqnConfig = field(default_factory=MadqnConfig)
+    maddpg: MaddpgConfig = field(default_factory=MaddpgConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
     bus: BusConfig = field(default_factory=BusConfig)
     io: IoConfig = field(default_factory=IoConfig)
 
