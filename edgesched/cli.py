@@ -13,6 +13,7 @@ from . import __version__
 COMMANDS = [
     ("replay", "replay"),
     ("serve", "serve"),
+    ("serve", "router"),
     ("record", "record"),
     ("trace", "trace"),
     ("train", "train"),

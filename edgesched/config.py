@@ -224,7 +224,9 @@ class ResourceConfig:
     updates_per_slot: int = c(1, PAPER_TEXT + " (Algorithm 1: one update per slot)", "", "gradient steps per stored transition")
     grad_clip: float = c(1.0, IMPL, "", "gradient-norm clip of actor and critic updates")
     reward_per_task: bool = c(True, IMPL + ": with γ = 0 a per-slot positive scale leaves each slot's best action unchanged", "",
-                              "learn from r / (active tasks of the slot); the buffer stores r = −Ψ_drl itself")
+                              "Q = mean of the per-vehicle values (reward per task) instead of their sum; the buffer stores r = −Ψ_drl itself")
+    priority_logit_penalty: float = c(1e-3, IMPL + ": quotas depend only on ratios of r_f, so its level is free", "",
+                                      "actor loss += this × mean (pre-sigmoid r_f)², keeps r_f off the sigmoid's flat ends")
     torch_threads: int = c(1, IMPL + ": deterministic, leaves the second core to the pipeline", "", "torch.set_num_threads")
     train_trajectory: str = c("socp", IMPL + ": the default pipeline's stage, so training sees deployment coverage", "",
                               "trajectory stage used by `edgesched train`")
@@ -276,9 +278,11 @@ class MadqnConfig:
     eps_start: float = c(1.0, IMPL, "", "ε-greedy exploration at the start of training")
     eps_end: float = c(0.05, IMPL, "", "ε-greedy floor")
     eps_decay_slots: int = c(15000, IMPL, "slots", "slots over which ε decays linearly")
-    updates_per_slot: int = c(2, IMPL, "", "gradient steps per slot")
+    updates_per_slot: int = c(1, IMPL, "", "gradient steps per slot")
     grad_clip: float = c(10.0, IMPL, "", "gradient-norm clip")
     reward_scale: float = c(0.2, IMPL, "", "per-UAV R_t share is multiplied by this for learning")
+    fixed_altitude_every: int = c(2, IMPL + ": one network for madqn and madqn-fixed-alt", "",
+                                  "every k-th training episode is flown at socp.fixed_altitude_m, horizontal moves only (0 = never)")
     torch_threads: int = c(1, IMPL + ": deterministic, leaves the second core to the pipeline", "", "torch.set_num_threads")
     train_resources: str = c("static", IMPL + ": R_t depends on positions only, so training needs no DDPG checkpoint",
                              "", "resources stage used by `edgesched train --agent madqn`")
@@ -334,7 +338,7 @@ class BusConfig:
                                  "Zenoh UDP multicast scouting (default for --[no-]multicast-scouting)")
     gossip_scouting: bool = c(False, IMPL + ": peers connect only where told", "", "Zenoh gossip scouting")
     max_slot_ahead: int = c(300, IMPL, "slots", "reject state messages this many slots past the last slot run (wrong_slot)")
-    max_candidates: int = c(8, IMPL, "", "tasks messages held per slot until its vehicles arrive to check ids")
+    max_candidates: int = c(16, IMPL, "", "tasks messages held per slot until its vehicles arrive to check ids")
     queue_max: int = c(4096, IMPL, "messages", "validated messages queued for the slot loop; beyond, dropped and counted")
     recent_slots: int = c(64, IMPL, "slots", "vehicle id sets kept of recent slots to check late tasks messages")
     poll_ms: float = c(50.0, IMPL, "ms", "the slot loop wakes at least this often (deadlines, watchdog, stop)")

@@ -13,6 +13,7 @@ key                                dir.   schema (``schemas/``)     what
 ``<base>/metrics``                 out    ``edgesched.Metrics``     per-slot metrics and timings
 ``<base>/status``                  query  (JSON, see README)        daemon status
 ``<base>/alive/daemon``            token  —                         liveliness of the daemon
+``<base>/alive/record``            token  —                         an ``edgesched record`` is on
 =================================  =====  ========================  ==========================
 
 Every payload is canonical JSON (``edgesched.io.schemas.dumps``) with encoding
@@ -24,8 +25,10 @@ Session defaults follow zenoh-python's examples (``--mode``, ``--connect``, ``--
 ``--zenoh-config``, ``--no-multicast-scouting``) with one difference: nothing listens or
 scouts beyond loopback unless told.  The daemon (``role="daemon"``) is an embedded peer
 listening on ``bus.listen`` (``tcp/127.0.0.1:7447``); tools (``role="tool"``: ``replay
---publish``, ``record``) listen nowhere and connect to ``bus.connect``.  Multicast and gossip
-scouting are off unless ``--multicast-scouting`` / the Zenoh config turns them on.
+--publish``, ``record``) are clients by default (a peer routes for its clients, so a recorder
+connected to the daemon also hears a player connected to it; two peers hear only each
+other), listen nowhere and connect to ``bus.connect``.  Multicast and gossip scouting are off
+unless ``--multicast-scouting`` / the Zenoh config turns them on.
 """
 
 from __future__ import annotations
@@ -113,6 +116,11 @@ class Keys:
     @property
     def alive(self) -> str:
         return f"{self.base}/alive/daemon"
+
+    @property
+    def alive_record(self) -> str:
+        """Liveliness token of ``edgesched record`` (declared once its subscribers are)."""
+        return f"{self.base}/alive/record"
 
     @property
     def everything(self) -> str:
@@ -246,7 +254,7 @@ def zenoh_config(opts: BusOptions, bus: BusConfig, role: str = "daemon") -> zeno
     if role == "router":
         mode = "router"
     elif mode is None and (not from_file or _unset(conf, "mode", default)):
-        mode = "peer"
+        mode = "client" if role == "tool" else "peer"
     if mode is not None:
         if role != "router" and mode not in MODES:
             raise BusError(f"--mode {mode!r}: choose one of {', '.join(MODES)}")
@@ -255,12 +263,15 @@ def zenoh_config(opts: BusOptions, bus: BusConfig, role: str = "daemon") -> zeno
     if opts.listen:
         put("listen/endpoints", list(opts.listen))
     elif not from_file or _unset(conf, "listen/endpoints", default):
-        put("listen/endpoints", list(bus.listen) if role in ("daemon", "router") else [])
+        # a client needs no listener (one it is given still opens: Zenoh honours it)
+        put("listen/endpoints", list(bus.listen) if role in ("daemon", "router") and mode != "client" else [])
     if opts.connect:
         put("connect/endpoints", list(opts.connect))
     elif not from_file or _unset(conf, "connect/endpoints", default):
         put("connect/endpoints", list(bus.connect) if role == "tool" else [])
 
+    if mode == "client" and (not from_file or _unset(conf, "connect/timeout_ms", default)):
+        put("connect/timeout_ms", int(round(bus.connect_timeout_s * 1e3)))
     if opts.multicast_scouting is not None:
         put("scouting/multicast/enabled", bool(opts.multicast_scouting))
     elif not from_file or _unset(conf, "scouting/multicast/enabled", default):

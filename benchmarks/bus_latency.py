@@ -1,0 +1,169 @@
+"""Publish-to-assignment latency over the Zenoh bus (p50/p99), with and without the LLM stage.
+
+    python benchmarks/bus_latency.py [--trace traces/dense.mcap] [--slots 60]
+        [--macro none,llm] [--trajectory socp] [--resources auto] [--mode peer|router]
+        [--json benchmarks/results/bus_latency.json]
+
+For each macro stage: starts ``edgesched serve`` (a separate process, embedded peer on a free
+loopback port, or through ``edgesched router`` with ``--mode router``), waits for its
+``READY=1`` on a private $NOTIFY_SOCKET, plays the trace lock-step (``replay --publish
+--fast`` in this process) and measures, per slot, the time from the last state message put to
+the assignment received.  The pipeline's own slot time (from the metrics received) is
+subtracted to give the bus + assembly overhead.  ``--resources auto`` = ddpg when its
+checkpoint exists, else static.  Prints a table and writes JSON.  Run on an otherwise idle
+machine; quote medians.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+
+from edgesched.config import load, resolve_path
+from edgesched.io.bus import BusOptions, free_tcp_port
+from edgesched.io.playback import Playback, PlaybackOptions
+from edgesched.io.trace import read_json_mcap
+
+EXE = str(Path(sys.executable).with_name("edgesched"))
+
+
+def _wait_ready(sock: socket.socket, proc: subprocess.Popen, timeout: float) -> None:
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        if proc.poll() is not None:
+            raise RuntimeError(f"process exited with {proc.returncode}")
+        sock.settimeout(0.5)
+        try:
+            if b"READY=1" in sock.recv(65536):
+                return
+        except socket.timeout:
+            continue
+    raise RuntimeError("not ready in time")
+
+
+def _pct(xs: list[float]) -> dict[str, float]:
+    if not xs:
+        return {"p50": 0.0, "p99": 0.0, "mean": 0.0, "n": 0}
+    a = np.asarray(xs, float)
+    return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)), "mean": float(a.mean()), "n": int(a.size)}
+
+
+def run_one(trace: str, slots: int | None, stages: dict[str, str], mode: str, start_timeout: float,
+            slot_timeout: float, extra_sets: list[str]) -> dict:
+    cfg = load(None, extra_sets)
+    tmp = Path(tempfile.mkdtemp(prefix="bus_latency_"))
+    port = free_tcp_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    procs: list[subprocess.Popen] = []
+    socks = []
+
+    def start(args: list[str]) -> tuple[subprocess.Popen, socket.socket]:
+        addr = f"@edgesched-bench-{uuid.uuid4().hex}"
+        s = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        s.bind("\0" + addr[1:])
+        socks.append(s)
+        p = subprocess.Popen([EXE, *args], env={**os.environ, "NOTIFY_SOCKET": addr}, stdin=subprocess.DEVNULL,
+                             stdout=open(tmp / f"{args[0]}.out", "w"), stderr=open(tmp / f"{args[0]}.err", "w"))
+        procs.append(p)
+        return p, s
+
+    try:
+        if mode == "router":
+            r, rs = start(["router", "--listen", ep])
+            _wait_ready(rs, r, start_timeout)
+            bus_serve = ["--mode", "client", "--connect", ep]
+        else:
+            bus_serve = ["--listen", ep]
+        sets = [a for kv in extra_sets for a in ("--set", kv)]
+        serve, ss = start(["serve", "--trajectory", stages["trajectory"], "--resources", stages["resources"],
+                           "--macro", stages["macro"], *sets, *bus_serve, "--summary-json", str(tmp / "serve.json"),
+                           "--quiet"])
+        t0 = time.perf_counter()
+        _wait_ready(ss, serve, start_timeout)
+        ready_s = time.perf_counter() - t0
+        out = tmp / "bus.mcap"
+        pb = Playback(trace, cfg, BusOptions(mode="client", connect=(ep,)),
+                      PlaybackOptions(fast=True, slots=slots, timeout_s=slot_timeout, out=str(out)))
+        summary = pb.run()
+        serve.send_signal(signal.SIGTERM)
+        serve.wait(60)
+        slot_ms = [json.loads(d)["latency_ms"]["slot"] for top, _, d in
+                   (x for x in read_json_mcap(out) if not isinstance(x, Exception)) if top == "metrics"]
+        bus = pb.latency_ms
+        k = min(len(bus), len(slot_ms))
+        overhead = [b - s for b, s in zip(bus[:k], slot_ms[:k])]
+        return {"stages": stages, "mode": mode, "slots": summary["slots_published"],
+                "assignments": summary["assignments_received"], "timeouts": summary["timeouts"],
+                "ready_s": round(ready_s, 3), "publish_to_assignment_ms": _pct(bus),
+                "pipeline_slot_ms": _pct(slot_ms), "bus_overhead_ms": _pct(overhead),
+                "exit_code": serve.returncode}
+    finally:
+        for p in reversed(procs):
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+                try:
+                    p.wait(30)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+        for s in socks:
+            s.close()
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--trace", default="traces/dense.mcap")
+    ap.add_argument("--slots", type=int, default=60)
+    ap.add_argument("--macro", default="none,llm", help="comma list of macro stages to measure")
+    ap.add_argument("--trajectory", default="socp")
+    ap.add_argument("--resources", default="auto", help="ddpg | static | auto (ddpg if its checkpoint exists)")
+    ap.add_argument("--mode", choices=["peer", "router"], default="peer")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    ap.add_argument("--start-timeout", type=float, default=600.0, help="s to wait for READY (LLM warm-up)")
+    ap.add_argument("--slot-timeout", type=float, default=120.0, help="s to wait for one slot's assignment")
+    ap.add_argument("--json", default="benchmarks/results/bus_latency.json")
+    args = ap.parse_args()
+    resources = args.resources
+    if resources == "auto":
+        resources = "ddpg" if resolve_path(load(None, args.sets).resources.checkpoint).is_file() else "static"
+    rows = []
+    for macro in [m.strip() for m in args.macro.split(",") if m.strip()]:
+        stages = {"trajectory": args.trajectory, "resources": resources, "macro": macro}
+        try:
+            rows.append(run_one(args.trace, args.slots, stages, args.mode, args.start_timeout, args.slot_timeout,
+                                args.sets))
+        except Exception as exc:  # noqa: BLE001 - report what ran
+            rows.append({"stages": stages, "mode": args.mode, "error": f"{type(exc).__name__}: {exc}"})
+    head = f"{'stages':<28} {'slots':>5} {'to':>3} {'ready s':>8} {'p50 ms':>8} {'p99 ms':>8} {'slot p50':>9} {'bus p50':>8} {'bus p99':>8}"
+    print(f"bus latency, {args.trace}, mode {args.mode}, {platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} cpus")
+    print(head)
+    for r in rows:
+        name = "+".join(r["stages"].values())
+        if "error" in r:
+            print(f"{name:<28} error: {r['error']}")
+            continue
+        a, s, o = r["publish_to_assignment_ms"], r["pipeline_slot_ms"], r["bus_overhead_ms"]
+        print(f"{name:<28} {r['slots']:>5} {r['timeouts']:>3} {r['ready_s']:>8.2f} {a['p50']:>8.2f} {a['p99']:>8.2f} "
+              f"{s['p50']:>9.2f} {o['p50']:>8.2f} {o['p99']:>8.2f}")
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps({"trace": args.trace, "slots": args.slots, "mode": args.mode,
+                                           "python": platform.python_version(), "cpus": os.cpu_count(),
+                                           "load_avg": os.getloadavg(), "rows": rows}, indent=1) + "\n")
+    print(f"wrote {args.json}")
+    return 0 if all("error" not in r for r in rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

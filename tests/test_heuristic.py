@@ -1,0 +1,85 @@
+"""HeuristicMacro: deterministic, same action space and checker as the LLM, every action
+it emits valid; end to end through the pipeline on a real trace."""
+
+import json
+
+import numpy as np
+import pytest
+
+from edgesched.config import Config
+from edgesched.llm.checker import check, check_allocation
+from edgesched.llm.facts import slot_facts
+from edgesched.llm.heuristic import HeuristicMacro, heuristic_actions
+from edgesched.llm.synthetic import synthetic_input
+from edgesched.stages import MacroInput, build
+
+CFG = Config()
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_every_heuristic_action_passes_the_checker(seed):
+    inp = synthetic_input(seed, CFG, n_vehicles=10 + seed % 7)
+    actions, rationale = heuristic_actions(inp, CFG)
+    res = check(actions, inp, CFG)
+    assert res.rejected == []
+    assert len(actions) <= CFG.llm.max_actions
+    assert check_allocation(res.alloc, inp, CFG) == []
+    assert len(rationale) <= CFG.llm.rationale_max_chars
+    facts = slot_facts(inp, CFG)
+    failed = {f.vehicle for f in facts.failed}
+    surplus = {s.vehicle for s in facts.surplus}
+    for a in actions:
+        if a["type"] == "transfer_rb":
+            assert a["src_vehicle"] in surplus and a["dst_vehicle"] in failed
+        else:
+            assert a["vehicle"] in failed and a["power_dbm"] == CFG.channel.p_max_dbm
+
+
+def test_heuristic_moves_rbs_to_the_late_link_and_is_deterministic():
+    stage = build("macro", "heuristic", CFG)
+    for seed in range(30):
+        inp = synthetic_input(seed, CFG, n_vehicles=12)
+        r1, r2 = stage.adjust(inp), stage.adjust(inp)
+        assert r1.actions == r2.actions and np.array_equal(r1.alloc.rb_link, r2.alloc.rb_link)
+        if any(a["type"] == "transfer_rb" for a in r1.actions):
+            break
+    else:
+        pytest.fail("no synthetic slot with a transfer")
+    assert r1.info["called"] and r1.info["accepted"] == len(r1.actions) and r1.info["rejected"] == 0
+    before, after = inp.alloc.counts(12), r1.alloc.counts(12)
+    idx = {int(v): m for m, v in enumerate(inp.vehicle_ids)}
+    for a in r1.actions:
+        if a["type"] == "transfer_rb":
+            d = idx[a["dst_vehicle"]]
+            assert after[d].sum() > before[d].sum()
+    json.dumps({"actions": r1.actions, "rejected": r1.rejected, "info": r1.info})   # serialisable
+
+
+def test_no_failed_task_means_no_change():
+    inp = synthetic_input(0, CFG)
+    out = inp.outcome
+    t = np.minimum(out.t_total, 0.5)
+    calm = MacroInput(**{**inp.__dict__, "outcome": type(out)(**{**out.__dict__, "t_total": t})})
+    r = HeuristicMacro(CFG).adjust(calm)
+    assert r.info["called"] is False and r.actions == [] and r.alloc is calm.alloc
+
+
+def test_heuristic_in_the_pipeline_end_to_end(tmp_path):
+    from edgesched.io.trace import read_json_mcap
+    from edgesched.pipeline import StageChoice
+    from edgesched.replay import run_replay
+
+    choice = StageChoice(trajectory="hover", resources="static", macro="heuristic")
+    seen = []
+    run_replay("traces/dense.mcap", CFG, choice, seed=1, slots=8, out=tmp_path / "a.mcap",
+               on_slot=lambda r: seen.append(r))
+    run_replay("traces/dense.mcap", CFG, choice, seed=1, slots=8, out=tmp_path / "b.mcap")
+    a = [p for (topic, _, p) in read_json_mcap(tmp_path / "a.mcap") if topic == "assignments"]
+    b = [p for (topic, _, p) in read_json_mcap(tmp_path / "b.mcap") if topic == "assignments"]
+    assert a == b and len(a) == 8
+    for r in seen:
+        assert r.macro.info.get("rejected", 0) == 0
+        assert check_allocation(r.macro.alloc, MacroInput(r.slot, r.assignments and np.array(
+            [v["id"] for v in r.assignments["vehicles"]]), np.array([v["size_mb"] for v in r.assignments["vehicles"]]),
+            np.ones(len(r.assignments["vehicles"])), r.links, np.arange(1), r.drl.alloc, r.drl.rates,
+            r.drl.solution, r.drl.outcome), CFG) == []
