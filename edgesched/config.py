@@ -201,18 +201,23 @@ class SocpConfig:
 class LpConfig:
     iterations: int = c(2, PAPER_TEXT + " (LP → macro → LP)", "", "LP solves per slot (alternating with FIFO simulation)")
     history_window: int = c(200, IMPL, "", "queue-delay samples kept per node and size bucket")
+    capacity_factor: float = c(1.0, PAPER_TEXT + " (con_uav_cap, con_inf_cap: D_max = f Δt / c)", "",
+                               "multiplies the per-slot compute capacities of the LP; > 1 lets the LP queue work "
+                               "past the slot as the FIFO simulation does (see README, evaluation)")
 
 
 @dataclass(frozen=True)
 class ResourceConfig:
     checkpoint: str = c("models/ddpg_actor.pt", IMPL, "", "DDPG actor checkpoint")
     hidden: int = c(64, IMPL, "", "hidden width of actor and critic")
-    actor_lr: float = c(1e-3, IMPL, "", "actor learning rate")
+    actor_lr: float = c(1e-4, TUNED + " (1e-3 and 3e-4 oscillate: the actor chases critic errors)", "", "actor learning rate")
     critic_lr: float = c(2e-3, IMPL, "", "critic learning rate")
     gamma: float = c(0.0, IMPL + ": slots are independent (no queue carry-over)", "", "discount γ")
     tau: float = c(0.01, IMPL, "", "soft update τ")
-    noise_std: float = c(0.15, IMPL, "", "Gaussian exploration noise")
-    batch_size: int = c(64, IMPL, "", "mini-batch B_batch")
+    noise_std: float = c(0.15, IMPL, "", "Gaussian exploration noise, per vehicle")
+    noise_common_std: float = c(0.1, TUNED + ": the slot-wide effect of power is too weak to learn from per-vehicle noise alone", "",
+                                "Gaussian exploration noise shared by all vehicles of a slot (added to the per-vehicle noise)")
+    batch_size: int = c(32, TUNED + " (slots of ~35 active vehicles each; 64 doubles the update cost for no gain)", "", "mini-batch B_batch (slots)")
     buffer_size: int = c(20000, IMPL, "", "replay buffer capacity")
     q_ref_db: float = c(30.0, IMPL + ": ≈ median V2I mean per-RB gain at 0 dBm over noise (G2A ≈ 35…39 dB)", "dB",
                         "channel quality Q = (mean per-RB gain − q_ref_db) / q_scale_db, clipped to ±q_clip")
@@ -221,12 +226,24 @@ class ResourceConfig:
     q_clip: float = c(3.0, IMPL, "", "clip of the normalised channel quality (a missing G2A link has Q = 0, z = 0)")
     action_eps: float = c(1e-3, IMPL, "", "noisy actions are clipped into [eps, 1 − eps]")
     hidden_layers: int = c(2, IMPL, "", "hidden layers of the actor MLP (LayerNorm + ReLU each)")
+    actor_towers: int = c(2, TUNED + ": with one shared body the weak power gradient loses to the priority's, power drifts", "",
+                          "1: one actor MLP for [P_norm, r_f]; 2: one MLP per output")
+    init_p_norm: float = c(0.95, TUNED + ": the untrained actor starts near P_max (23 dBm, TR 36.885 UE), where the static "
+                           "baseline transmits; at ω2 ≤ 0.02 rate gains outweigh transmit energy", "",
+                           "P_norm of the untrained actor (output bias = logit of it); r_f starts at 0.5")
+    power_lr_scale: float = c(0.1, TUNED + ": one vehicle's power moves Ψ little and noisily; at 1× power random-walks "
+                              "(0.3…0.95 between runs)", "", "learning-rate factor of the power tower (actor_towers = 2)")
     updates_per_slot: int = c(1, PAPER_TEXT + " (Algorithm 1: one update per slot)", "", "gradient steps per stored transition")
     grad_clip: float = c(1.0, IMPL, "", "gradient-norm clip of actor and critic updates")
     reward_per_task: bool = c(True, IMPL + ": with γ = 0 a per-slot positive scale leaves each slot's best action unchanged", "",
                               "Q = mean of the per-vehicle values (reward per task) instead of their sum; the buffer stores r = −Ψ_drl itself")
-    priority_logit_penalty: float = c(1e-3, IMPL + ": quotas depend only on ratios of r_f, so its level is free", "",
-                                      "actor loss += this × mean (pre-sigmoid r_f)², keeps r_f off the sigmoid's flat ends")
+    reward_baseline: str = c("uniform", TUNED + ": without it the critic fits heavy slots and misses the small gains of light ones", "",
+                             "uniform: learn (Ψ_b − Ψ_drl)/Ψ_b, Ψ_b = objective of r_f = 0.5, P_max on the slot (one extra LP "
+                             "per learning slot; exact for γ = 0); none: learn −Ψ_drl (per task)")
+    critic_target: str = c("global", PAPER_TEXT + " (r_t = −Ψ_drl)", "",
+                           "global: Q regresses on the slot reward; vehicle: each v_i on its share c_i of Ψ_drl")
+    priority_level_penalty: float = c(0.1, TUNED + ": quotas depend only on ratios of r_f, so its level is free", "",
+                                      "actor loss += this × (slot mean of the pre-sigmoid r_f)², keeps the priorities centred")
     torch_threads: int = c(1, IMPL + ": deterministic, leaves the second core to the pipeline", "", "torch.set_num_threads")
     train_trajectory: str = c("socp", IMPL + ": the default pipeline's stage, so training sees deployment coverage", "",
                               "trajectory stage used by `edgesched train`")
@@ -252,6 +269,8 @@ class LlmConfig:
     max_actions: int = c(4, IMPL, "", "macro actions per reply (JSON Schema maxItems; more are rejected)")
     rationale_max_chars: int = c(120, IMPL, "chars", "JSON Schema maxLength of the rationale")
     narrow_grammar: bool = c(True, IMPL, "", "restrict the grammar's vehicle ids to the listed failed/surplus vehicles")
+    jump_forward: bool = c(True, IMPL + ": grammar-forced text (keys, punctuation, enum tails) is injected, not decoded", "",
+                           "jump-forward decoding: forced tokens evaluated in one batch with each sampled token")
     n_examples: int = c(3, IMPL, "", "few-shot examples written by make_examples")
     example_seed: int = c(7, IMPL, "", "seed of the synthetic slots behind the few-shot examples")
     profile_prefix_tokens: list = c([256, 512, 1024, 2048], IMPL, "tokens", "profile-llm: static prefix lengths")
@@ -527,8 +546,13 @@ def repo_root() -> Path:
 
 
 def resolve_path(p: str) -> Path:
-    """Relative config paths resolve against the working directory, then the checkout."""
+    """Relative config paths resolve against the working directory, then the checkout,
+    then the copy of ``prompts/`` and ``models/`` packaged in ``edgesched/data`` (wheels)."""
     path = Path(p).expanduser()
     if path.is_absolute() or path.exists():
         return path
-    return repo_root() / path
+    in_repo = repo_root() / path
+    if in_repo.exists():
+        return in_repo
+    packaged = Path(__file__).resolve().parent / "data" / path
+    return packaged if packaged.exists() else in_repo

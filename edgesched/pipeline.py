@@ -62,6 +62,7 @@ class ResourceFeedback:
     alloc: Allocation
     psi_drl: float
     next_inp: ResourceInput | None = None
+    drl: "Candidate | None" = None     # the DRL candidate (LP(1) on ``alloc``): per-vehicle outcome of Ψ_drl
 
 
 @dataclass
@@ -189,8 +190,8 @@ class Pipeline:
         if self.on_feedback is not None:
             if self._pending_feedback is not None:
                 pf = self._pending_feedback
-                self.on_feedback(ResourceFeedback(pf.slot, pf.inp, pf.alloc, pf.psi_drl, next_inp=r_inp))
-            self._pending_feedback = ResourceFeedback(inp.slot, r_inp, alloc, drl.outcome.objective)
+                self.on_feedback(ResourceFeedback(pf.slot, pf.inp, pf.alloc, pf.psi_drl, next_inp=r_inp, drl=pf.drl))
+            self._pending_feedback = ResourceFeedback(inp.slot, r_inp, alloc, drl.outcome.objective, drl=drl)
 
         self.uav_pos = new_pos
         self.slots_run += 1

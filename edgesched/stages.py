@@ -116,6 +116,8 @@ TRAJECTORY: dict[str, str] = {
     "hover": "edgesched.trajectory:HoverTrajectory",
     "socp": "edgesched.solvers.trajectory_socp:SocpTrajectory",
     "socp-fixed-alt": "edgesched.solvers.trajectory_socp:SocpFixedAltitude",
+    "madqn": "edgesched.agents.madqn:MadqnTrajectory",
+    "madqn-fixed-alt": "edgesched.agents.madqn:MadqnFixedAltitude",
 }
 RESOURCES: dict[str, str] = {
     "static": "edgesched.resources.static:StaticResources",
@@ -123,6 +125,7 @@ RESOURCES: dict[str, str] = {
 }
 OFFLOAD: dict[str, str] = {
     "lp": "edgesched.solvers.lp_offload:LpOffload",
+    "maddpg": "edgesched.agents.maddpg:MaddpgOffload",
 }
 MACRO: dict[str, str] = {
     "none": "edgesched.macro:NoMacro",

@@ -1,10 +1,12 @@
 """The real bundled model (SmolLM2-135M Q4_1 through llama.cpp): grammar-constrained JSON,
 a prefix KV cache that makes a call evaluate only the dynamic suffix, outputs identical
-after a fresh prefix evaluation and after a restore from disk, cache invalidation, the
-budgets and the fallback.  Few calls, small budgets: the model is slow here."""
+after a fresh prefix evaluation and after a restore from disk, jump-forward decoding
+(grammar-accepted injected tokens, serve = replay on the token budget), cache
+invalidation, the budgets and the fallback.  Few calls, small budgets: the model is slow here."""
 
 import dataclasses
 import json
+import time
 
 import jsonschema
 import numpy as np
@@ -15,6 +17,7 @@ from edgesched.llm.actions import grammar_from_schema, reply_schema
 from edgesched.llm.checker import check_allocation
 from edgesched.llm.engine import EngineParams, LlamaEngine, bundled_model_path
 from edgesched.llm.facts import slot_facts
+from edgesched.llm.jump import Automaton
 from edgesched.llm.stage import LlmMacro
 from edgesched.llm.synthetic import synthetic_input
 from edgesched.stages import MacroInput, build
@@ -62,14 +65,16 @@ def test_cached_prefix_call_returns_schema_valid_json_and_evaluates_only_the_suf
     two = dataclasses.replace(CFG, llm=dataclasses.replace(CFG.llm, max_actions=2))   # a short complete answer
     schema = reply_schema(two, [s.vehicle for s in facts.surplus], [f.vehicle for f in facts.failed])
     full = macro.static.full_text(macro.prompts.data_text(facts))
-    g1 = macro.engine.generate(full, 160, grammar_from_schema(schema)).result()
+    jump = Automaton(schema)
+    g1 = macro.engine.generate(full, 160, grammar_from_schema(schema), jump=jump).result()
     assert g1.stop == "eog", g1.text
     jsonschema.validate(json.loads(g1.text), schema)
-    assert g1.n_p_eval == g1.n_suffix and g1.n_prompt_evaluated == g1.n_suffix
+    # the suffix and the forced answer head, nothing of the prefix
+    assert g1.n_p_eval == g1.n_suffix + g1.n_head and g1.n_prompt_evaluated == g1.n_suffix + g1.n_head
     assert g1.n_suffix < macro.prefix.n_tokens
     # second call: the prefix is restored again, the same suffix evaluated, the same answer
-    g2 = macro.engine.generate(full, 160, grammar_from_schema(schema)).result()
-    assert g2.n_p_eval == g2.n_suffix and g2.text == g1.text and g2.tokens == g1.tokens
+    g2 = macro.engine.generate(full, 160, grammar_from_schema(schema), jump=jump).result()
+    assert g2.n_p_eval == g1.n_p_eval and g2.text == g1.text and g2.tokens == g1.tokens
 
 
 @pytest.fixture(scope="module")
@@ -81,8 +86,12 @@ def first_adjust(macro):
 def test_adjust_applies_checked_actions_and_reports_facts(first_adjust):
     inp, r = first_adjust
     assert r.info["called"] is True and "fallback" not in r.info
-    assert r.info["prompt_evaluated"] == r.info["prompt_tokens"]
+    # the suffix and the forced answer head ('{"actions":[') are evaluated together, nothing else
+    assert r.info["prompt_evaluated"] == r.info["prompt_tokens"] + r.info["head_tokens"] and r.info["head_tokens"] > 0
     assert 0 < r.info["generated_tokens"] <= CFG.llm.token_budget
+    assert r.info["jump_forward"] is True and "jump_desync" not in r.info
+    assert r.info["generated_tokens"] == r.info["sampled_tokens"] + r.info["forced_tokens"]
+    assert r.info["forced_tokens"] > r.info["sampled_tokens"] > 0
     assert r.info["accepted"] + r.info["rejected"] == r.info["actions_parsed"]
     assert sum(r.info["by_reason"].values()) == r.info["rejected"]
     assert check_allocation(r.alloc, inp, CFG) == []
@@ -126,6 +135,114 @@ def test_wall_budget_in_serve_yields_no_late_slot(macro):
     r = serve.adjust(inp)
     assert r.info["stop"] == "wall_budget" and r.info["accepted"] == 0
     assert np.array_equal(r.alloc.rb_link, inp.alloc.rb_link)
+
+
+def _slot_call(macro, inp, cfg=CFG):
+    facts = slot_facts(inp, cfg)
+    schema = reply_schema(cfg, [s.vehicle for s in facts.surplus], [f.vehicle for f in facts.failed])
+    return macro.static.full_text(macro.prompts.data_text(facts)), schema
+
+
+def _grammar_accepts_all(engine, grammar, tokens):
+    """Every token, in order, passes a fresh grammar sampler, and then the end of generation."""
+    def job(m):
+        chain, g = m._new_chain(grammar)
+        try:
+            for t in tokens:
+                if not m.allowed(g, t):
+                    return False
+                m.L.llama_sampler_accept(chain, t)
+            return m.allowed(g, m.L.llama_vocab_eos(m.vocab))
+        finally:
+            m.L.llama_sampler_free(chain)
+    return engine.submit(job).result()
+
+
+def test_jump_forward_reply_is_valid_and_the_grammar_accepts_every_injected_token(macro):
+    """Injected tokens go through llama_sampler_accept (llama.cpp aborts on a token the
+    grammar rejects); the whole reply, forced and sampled tokens, is a complete document of
+    the schema, and far fewer tokens were decoded than written."""
+    two = dataclasses.replace(CFG, llm=dataclasses.replace(CFG.llm, max_actions=2))
+    full, schema = _slot_call(macro, failing_input(), two)
+    grammar = grammar_from_schema(schema)
+    g = macro.engine.generate(full, 160, grammar, jump=Automaton(schema)).result()
+    assert g.stop == "eog" and g.jump and g.desync == "", g.text
+    jsonschema.validate(json.loads(g.text), schema)
+    assert g.n_generated == len(g.tokens) == g.n_sampled + g.n_forced
+    assert g.n_forced > 2 * g.n_sampled and g.n_head > 0
+    assert g.n_steps < g.n_sampled                   # one batch per sampled token, none after the last
+    assert g.n_p_eval == g.n_suffix + g.n_head       # the forced head is evaluated with the suffix
+    assert _grammar_accepts_all(macro.engine, grammar, g.tokens)
+
+
+def test_plain_path_and_the_lazy_grammar_pass(macro):
+    """llm.jump_forward=false decodes every token.  Trying the unconstrained argmax first
+    gives exactly the tokens of the full grammar pass over the vocabulary, also when the
+    grammar rejects the argmax (here: after '[' the model wants '{', the grammar only letters)."""
+    cfg = dataclasses.replace(CFG, llm=dataclasses.replace(CFG.llm, jump_forward=False, token_budget=16))
+    plain = LlmMacro.__new__(LlmMacro)
+    plain.__dict__.update(macro.__dict__)
+    plain.cfg = cfg
+    inp = failing_input()
+    r = plain.adjust(inp)
+    assert r.info["jump_forward"] is False and r.info["forced_tokens"] == 0
+    assert r.info["sampled_tokens"] == r.info["generated_tokens"] == 16 and r.info["stop"] == "token_budget"
+    assert r.info["prompt_evaluated"] == r.info["prompt_tokens"] and r.info["invalid_reply"] == 0
+    full, _ = _slot_call(macro, inp)
+    grammar = 'root ::= "{\\"actions\\":[" [a-z]+'
+
+    def run(lazy):
+        def job(m):
+            m.lazy_grammar, m.n_lazy_hits, m.n_full_passes = lazy, 0, 0
+            pre = m.prefix_tokens
+            try:
+                g = m.generate(m.tokenize(full)[len(pre):], 10, grammar, None)
+            finally:
+                m.lazy_grammar = True
+            return g, m.n_lazy_hits, m.n_full_passes
+        return macro.engine.submit(job).result()
+    lazy, hits, passes = run(True)
+    eager, hits0, passes0 = run(False)
+    assert lazy.tokens == eager.tokens and lazy.text.startswith('{"actions":[')
+    assert hits > 0 and passes > 0 and hits0 == 0 and passes0 == 10
+
+
+def test_serve_on_the_token_budget_gives_the_replay_decision(macro, first_adjust):
+    inp, replay = first_adjust
+    cfg = dataclasses.replace(CFG, llm=dataclasses.replace(CFG.llm, wall_budget_ms=3.6e6))
+    serve = LlmMacro.__new__(LlmMacro)
+    serve.__dict__.update(macro.__dict__)
+    serve.cfg, serve.mode = cfg, "serve"
+    serve.warmup()                                   # serve: calibrates the step-cost estimates
+    est = macro.engine.submit(lambda m: (m.sec_per_decode_token, m.sec_per_batch_token, m.sec_per_sample,
+                                         m.sec_per_prompt_token)).result()
+    assert est[0] > 0 and est[1] >= 0 and est[2] > 0 and est[3] > 0
+    r = serve.adjust(inp)
+    assert r.info == replay.info and r.actions == replay.actions and r.rationale == replay.rationale
+
+
+def test_a_batched_step_that_would_overrun_the_deadline_is_not_started(macro):
+    """With each extra token of a step estimated at an hour, single-token steps still run
+    but the first step carrying forced tokens is not started: the call stops on the wall
+    budget, its output is the start of the unbudgeted one and keeps the forced text."""
+    full, schema = _slot_call(macro, failing_input())
+    grammar = grammar_from_schema(schema)
+    ref = macro.engine.generate(full, 64, grammar, jump=Automaton(schema)).result()
+
+    def slow(m):
+        saved = (m.sec_per_batch_token, m.sec_per_decode_token, m.sec_per_sample)
+        m.sec_per_batch_token, m.sec_per_decode_token, m.sec_per_sample = 3600.0, 0.0, 0.0
+        return saved
+    saved = macro.engine.submit(slow).result()
+    try:
+        g = macro.engine.generate(full, 64, grammar, time.monotonic() + 600.0, jump=Automaton(schema)).result()
+    finally:
+        def restore(m):
+            m.sec_per_batch_token, m.sec_per_decode_token, m.sec_per_sample = saved
+        macro.engine.submit(restore).result()
+    assert g.stop == "wall_budget" and 0 < g.n_generated < ref.n_generated
+    assert g.tokens == ref.tokens[:g.n_generated] and g.n_forced > g.n_head
+    assert g.n_steps == g.n_sampled - 1              # every started step had one token
 
 
 def test_changed_prompt_invalidates_the_cache_and_the_old_one_stays_valid(tmp_path):

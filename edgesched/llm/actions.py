@@ -60,11 +60,21 @@ def reply_schema(cfg: Config, src_ids: Sequence[int] | None = None, dst_ids: Seq
     return s
 
 
+SPACE_RULE = 'space ::= " "?'       # llama_cpp's converter: an optional space after each token
+COMPACT_SPACE_RULE = 'space ::= ""'
+
+
 def grammar_from_schema(schema: dict[str, Any]) -> str:
-    """GBNF text for llama.cpp, built by ``llama_cpp.LlamaGrammar.from_json_schema``."""
+    """GBNF text for llama.cpp, built by ``llama_cpp.LlamaGrammar.from_json_schema``, made
+    compact: no optional spaces (the few-shot answers are compact JSON), so the keys and
+    punctuation are forced exactly — what jump-forward decoding (``jump.py``) relies on."""
     from llama_cpp import LlamaGrammar
 
-    return LlamaGrammar.from_json_schema(json.dumps(schema), verbose=False)._grammar
+    g = LlamaGrammar.from_json_schema(json.dumps(schema), verbose=False)._grammar
+    lines = g.split("\n")
+    if SPACE_RULE not in lines:
+        raise ValueError(f"llama_cpp's schema converter no longer writes {SPACE_RULE!r}")
+    return "\n".join(COMPACT_SPACE_RULE if ln == SPACE_RULE else ln for ln in lines)
 
 
 def dump_reply(actions: Sequence[dict[str, Any]], rationale: str) -> str:

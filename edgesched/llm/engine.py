@@ -9,8 +9,13 @@
   after a restart that restored the prefix from disk see the same numbers.
 * llama.cpp contexts are not thread-safe: one worker thread owns the model and context;
   callers submit jobs through a queue and wait on a ``concurrent.futures.Future``.
-* Budgets: at most ``max_tokens`` generated tokens (deterministic) and, optionally, a
-  wall-clock deadline checked before each suffix chunk and each decoded token.
+* Budgets: at most ``max_tokens`` output tokens (deterministic) and, optionally, a
+  wall-clock deadline checked before each suffix chunk and each decode step (a step's cost
+  estimated from its token count; a step that would overrun is never started).
+* Jump-forward decoding (``jump.py``): the text the grammar forces after each sampled token
+  is injected as tokens (accepted by the grammar sampler) and evaluated in the same batch.
+  Multi-token batches are safe here because the repacked weight buffers are off
+  (``use_extra_bufts=False``).
 """
 
 from __future__ import annotations
@@ -97,11 +102,18 @@ class Generation:
     text: str
     tokens: list[int]
     n_suffix: int               # dynamic tokens submitted
-    n_prompt_evaluated: int     # tokens llama.cpp evaluated before the first answer token (perf counters)
+    n_prompt_evaluated: int     # tokens llama.cpp evaluated before the first sampled token (perf counters;
+                                # the suffix and, with jump-forward, the forced answer head)
     n_p_eval: int               # llama_perf_context.n_p_eval of that prompt phase
-    n_generated: int
+    n_generated: int            # output tokens, sampled and forced (what max_tokens bounds)
     stop: str                   # eog | token_budget | wall_budget | context_full
     timings_ms: dict[str, float] = field(default_factory=dict)
+    n_sampled: int = 0          # tokens chosen by the model (n_generated = n_sampled + n_forced)
+    n_forced: int = 0           # tokens injected by jump-forward (forced by the grammar)
+    n_head: int = 0             # of those, evaluated with the prompt (before the first choice)
+    n_steps: int = 0            # llama_decode calls after the prompt
+    jump: bool = False          # jump-forward decoding was on
+    desync: str = ""            # why jump-forward stopped during the call (empty: it did not)
 
 
 def _chunks(tokens: Sequence[int], size: int) -> list[list[int]]:
@@ -162,8 +174,17 @@ class _Llama:
         self._state_len = 0
         self.prefix_info: PrefixInfo | None = None
         self.model_key = kv.model_key(p.model_path)
+        self.n_vocab = int(L.llama_vocab_n_tokens(self.vocab))
+        self._cand = (L.llama_token_data * 1)()
+        # wall-budget estimates: prompt chunk per token; one decode step = sample + decode of
+        # its first token + each further (forced) token of the batch
         self.sec_per_prompt_token = 0.0
         self.sec_per_decode_token = 0.0
+        self.sec_per_batch_token = 0.0
+        self.sec_per_sample = 0.0
+        self.lazy_grammar = True        # greedy argmax first, full grammar pass only if it is rejected
+        self.n_lazy_hits = 0            # samples taken by the argmax-first shortcut / by the full pass
+        self.n_full_passes = 0
 
     def close(self) -> None:
         if getattr(self, "ctx", None):
@@ -174,15 +195,16 @@ class _Llama:
             self.model = None
 
     # -------------------------------------------------------------- tokens
-    def tokenize(self, text: str) -> list[int]:
+    def tokenize(self, text: str, special: bool = True) -> list[int]:
+        """Tokens of ``text``; ``special=False`` for answer text (no BOS, no special tokens parsed)."""
         b = text.encode("utf-8")
         cap = len(b) + 16
         buf = (self.L.llama_token * cap)()
-        n = self.L.llama_tokenize(self.vocab, b, len(b), buf, cap, True, True)
+        n = self.L.llama_tokenize(self.vocab, b, len(b), buf, cap, special, special)
         if n < 0:
             cap = -n
             buf = (self.L.llama_token * cap)()
-            n = self.L.llama_tokenize(self.vocab, b, len(b), buf, cap, True, True)
+            n = self.L.llama_tokenize(self.vocab, b, len(b), buf, cap, special, special)
         if n < 0:
             raise EngineError("tokenization failed")
         return list(buf[:n])
@@ -204,9 +226,13 @@ class _Llama:
 
     def eval(self, tokens: Sequence[int], chunk: int, deadline: float | None = None) -> bool:
         """Evaluate ``tokens`` in chunks; False if the deadline stopped it before a chunk."""
-        for part in _chunks(tokens, min(chunk, self.p.n_batch)):
-            if deadline is not None and time.monotonic() + len(part) * self.sec_per_prompt_token > deadline:
-                return False
+        for i, part in enumerate(_chunks(tokens, min(chunk, self.p.n_batch))):
+            # The first chunk runs whenever time is left, so a stale (too slow) estimate
+            # corrects itself instead of stopping every later call before it starts.
+            if deadline is not None:
+                now = time.monotonic()
+                if now >= deadline or (i > 0 and now + len(part) * self.sec_per_prompt_token > deadline):
+                    return False
             arr = (self.L.llama_token * len(part))(*part)
             t0 = time.perf_counter()
             rc = self.L.llama_decode(self.ctx, self.L.llama_batch_get_one(arr, len(part)))
@@ -285,8 +311,99 @@ class _Llama:
         return info
 
     # -------------------------------------------------------------- generation
+    def _new_chain(self, grammar: str | None) -> tuple[Any, Any]:
+        """(sampler chain, its grammar sampler or None): grammar then greedy."""
+        L = self.L
+        chain = L.llama_sampler_chain_init(L.llama_sampler_chain_default_params())
+        g = None
+        if grammar:
+            g = L.llama_sampler_init_grammar(self.vocab, grammar.encode("utf-8"), b"root")
+            if not g:
+                L.llama_sampler_free(chain)
+                raise EngineError("llama.cpp rejected the grammar")
+            L.llama_sampler_chain_add(chain, g)
+        L.llama_sampler_chain_add(chain, L.llama_sampler_init_greedy())
+        return chain, g
+
+    def allowed(self, g: Any, tok: int) -> bool:
+        """Whether the grammar sampler ``g`` accepts ``tok`` in its current state (a
+        one-candidate pass, which leaves the grammar state as it is)."""
+        L = self.L
+        c = self._cand
+        c[0].id, c[0].logit, c[0].p = int(tok), 0.0, 0.0
+        arr = L.llama_token_data_array(ctypes.cast(c, L.llama_token_data_p), 1, -1, False)
+        L.llama_sampler_apply(g, ctypes.byref(arr))
+        return c[0].logit != float("-inf")
+
+    def _sample(self, chain: Any, g: Any) -> int:
+        """The greedy token under the grammar, accepted by the chain.  The unconstrained
+        argmax is tried first: when the grammar allows it, it is also the constrained argmax
+        (the first maximum, as llama.cpp's greedy sampler picks), so the result is the
+        same as the full grammar pass over the whole vocabulary, which runs only otherwise."""
+        L = self.L
+        if g is not None and self.lazy_grammar:
+            import numpy as np
+
+            logits = np.ctypeslib.as_array(L.llama_get_logits_ith(self.ctx, -1), shape=(self.n_vocab,))
+            tok = int(np.argmax(logits))
+            if self.allowed(g, tok):
+                L.llama_sampler_accept(chain, tok)
+                self.n_lazy_hits += 1
+                return tok
+        self.n_full_passes += 1
+        return int(L.llama_sampler_sample(chain, self.ctx, -1))
+
+    def _force(self, cur: Any, chain: Any, g: Any, room: int) -> tuple[list[int], bytes, str]:
+        """Jump-forward: (tokens, their bytes, error) of the text the grammar forces after
+        the output so far, at most ``room`` tokens, each checked against and accepted by the
+        grammar sampler and fed to the cursor.  It stops at a token the grammar would reject
+        and, with an error, when the cursor leaves its language (neither is expected)."""
+        text = cur.forced() if room > 0 else ""
+        acc: list[int] = []
+        data = b""
+        for t in self.tokenize(text, special=False)[:room] if text else []:
+            if g is not None and not self.allowed(g, t):
+                return acc, data, f"the grammar rejects forced token {t} of {text!r}"
+            self.L.llama_sampler_accept(chain, t)
+            acc.append(t)
+            piece = self.piece(t)
+            data += piece
+            try:
+                cur.feed(piece)
+            except Exception as exc:  # noqa: BLE001 - the token is valid (the grammar took it)
+                return acc, data, f"{type(exc).__name__}: {exc}"
+        return acc, data, ""
+
+    def step_estimate(self, n: int) -> float:
+        """Seconds of one decode step of ``n`` tokens and the sample after it."""
+        extra = self.sec_per_batch_token or self.sec_per_prompt_token
+        return self.sec_per_sample + self.sec_per_decode_token + max(0, n - 1) * extra
+
+    def _decode_step(self, step: Sequence[int]) -> None:
+        L = self.L
+        n = len(step)
+        arr = (L.llama_token * n)(*step)
+        t1 = time.perf_counter()
+        rc = L.llama_decode(self.ctx, L.llama_batch_get_one(arr, n))
+        if rc != 0:
+            raise EngineError(f"llama_decode returned {rc}")
+        L.llama_synchronize(self.ctx)
+        dt = time.perf_counter() - t1
+        if n == 1 or self.sec_per_decode_token == 0:
+            one = dt if n == 1 else dt / n
+            self.sec_per_decode_token = one if self.sec_per_decode_token == 0 else 0.7 * self.sec_per_decode_token + 0.3 * one
+        if n > 1:
+            extra = max(0.0, (dt - self.sec_per_decode_token) / (n - 1))
+            self.sec_per_batch_token = extra if self.sec_per_batch_token == 0 else 0.7 * self.sec_per_batch_token + 0.3 * extra
+
     def generate(self, suffix: Sequence[int], max_tokens: int, grammar: str | None,
-                 deadline: float | None, use_prefix: bool = True) -> Generation:
+                 deadline: float | None, use_prefix: bool = True, jump: Any = None) -> Generation:
+        """Greedy answer after ``suffix``.  With ``jump`` (a ``jump.Automaton`` of the
+        grammar's language) and a grammar: jump-forward decoding — after each sampled token
+        the text the grammar forces is appended as tokens (the grammar sampler accepts each)
+        and evaluated in one batch with the sampled token; the forced text before the first
+        choice is evaluated with the suffix.  ``max_tokens`` counts output tokens, forced
+        and sampled alike."""
         L = self.L
         t_start = time.perf_counter()
         timings: dict[str, float] = {}
@@ -297,65 +414,123 @@ class _Llama:
             self.clear()
             base = 0
         self.perf_reset()
-        t0 = time.perf_counter()
-        ok = True
-        if not use_prefix and self.prefix_tokens:
-            ok = self.eval(self.prefix_tokens, self.p.n_batch, deadline)
-            base = len(self.prefix_tokens)
-        if ok:
-            ok = self.eval(suffix, self.p.eval_chunk, deadline)
-        n_p, n_e, _, _ = self.perf()
-        timings["prompt_eval"] = (time.perf_counter() - t0) * 1e3
+        chain, g = self._new_chain(grammar)
         out: list[int] = []
         text = b""
         stop = "wall_budget"
-        chain = None
-        if ok:
-            chain = L.llama_sampler_chain_init(L.llama_sampler_chain_default_params())
-            if grammar:
-                g = L.llama_sampler_init_grammar(self.vocab, grammar.encode("utf-8"), b"root")
-                if not g:
-                    L.llama_sampler_free(chain)
-                    raise EngineError("llama.cpp rejected the grammar")
-                L.llama_sampler_chain_add(chain, g)
-            L.llama_sampler_chain_add(chain, L.llama_sampler_init_greedy())
-        t_dec = time.perf_counter()
+        n_sampled = n_forced = n_steps = 0
+        desync = ""
+        t_sample = 0.0
         try:
-            n_past = base + len(suffix)
-            while chain is not None:
-                tok = int(L.llama_sampler_sample(chain, self.ctx, -1))
-                if not out and "ttft" not in timings:
+            cur = jump.cursor() if jump is not None and g is not None else None
+            head, head_text = [], b""
+            if cur is not None:
+                head, head_text, desync = self._force(cur, chain, g, max_tokens)
+                if desync:
+                    cur = None
+            t0 = time.perf_counter()
+            ok = True
+            if not use_prefix and self.prefix_tokens:
+                ok = self.eval(self.prefix_tokens, self.p.n_batch, deadline)
+                base = len(self.prefix_tokens)
+            if ok:
+                ok = self.eval([*suffix, *head], self.p.eval_chunk, deadline)
+            n_p, n_e, _, _ = self.perf()
+            timings["prompt_eval"] = (time.perf_counter() - t0) * 1e3
+            t_dec = time.perf_counter()
+            if ok:
+                out += head
+                n_forced += len(head)
+                text += head_text
+                n_past = base + len(suffix) + len(head)
+                if len(out) >= max_tokens:
+                    stop = "token_budget"
+                    ok = False
+            while ok:
+                ts = time.perf_counter()
+                tok = self._sample(chain, g)
+                dts = time.perf_counter() - ts
+                t_sample += dts
+                self.sec_per_sample = dts if self.sec_per_sample == 0 else 0.7 * self.sec_per_sample + 0.3 * dts
+                n_sampled += 1
+                if "ttft" not in timings:
                     timings["ttft"] = (time.perf_counter() - t_start) * 1e3
                 if L.llama_vocab_is_eog(self.vocab, tok):
                     stop = "eog"
                     break
                 out.append(tok)
-                text += self.piece(tok)
+                piece = self.piece(tok)
+                text += piece
+                step = [tok]
+                if cur is not None:
+                    try:
+                        cur.feed(piece)
+                        forced, forced_text, desync = self._force(cur, chain, g, max_tokens - len(out))
+                    except Exception as exc:  # noqa: BLE001 - a matcher bug costs jump-forward, not the call
+                        forced, forced_text, desync = [], b"", f"{type(exc).__name__}: {exc}"
+                    out += forced
+                    n_forced += len(forced)
+                    text += forced_text
+                    step += forced
+                    if desync:
+                        logging.getLogger(__name__).warning("jump-forward off for the rest of this call: %s", desync)
+                        cur = None
+                    if cur is not None and cur.done:
+                        stop = "eog"             # the document is complete: the grammar allows only the end
+                        break
                 if len(out) >= max_tokens:
                     stop = "token_budget"
                     break
-                if n_past + 1 >= self.n_ctx:
+                if n_past + len(step) >= self.n_ctx:
                     stop = "context_full"
                     break
-                if deadline is not None and time.monotonic() + self.sec_per_decode_token > deadline:
+                if deadline is not None and time.monotonic() + self.step_estimate(len(step)) > deadline:
                     stop = "wall_budget"
                     break
-                arr = (L.llama_token * 1)(tok)
-                t1 = time.perf_counter()
-                rc = L.llama_decode(self.ctx, L.llama_batch_get_one(arr, 1))
-                if rc != 0:
-                    raise EngineError(f"llama_decode returned {rc}")
-                dt = time.perf_counter() - t1
-                self.sec_per_decode_token = dt if self.sec_per_decode_token == 0 else 0.7 * self.sec_per_decode_token + 0.3 * dt
-                n_past += 1
+                self._decode_step(step)
+                n_steps += 1
+                n_past += len(step)
         finally:
-            if chain is not None:
-                L.llama_sampler_free(chain)
+            L.llama_sampler_free(chain)
         timings["decode"] = (time.perf_counter() - t_dec) * 1e3
+        timings["sample"] = t_sample * 1e3
         timings["total"] = (time.perf_counter() - t_start) * 1e3
         # counts are floored at 1 by llama.cpp; the chunking never makes a 1-token prompt batch
         n_prompt = n_p + (n_e if n_e > 1 else 0)
-        return Generation(text.decode("utf-8", "ignore"), out, len(suffix), n_prompt, n_p, len(out), stop, timings)
+        return Generation(text.decode("utf-8", "ignore"), out, len(suffix), n_prompt, n_p, len(out), stop, timings,
+                          n_sampled=n_sampled, n_forced=n_forced, n_head=len(head) if out else 0, n_steps=n_steps,
+                          jump=jump is not None and g is not None, desync=desync)
+
+    def time_step(self, suffix: Sequence[int], n: int) -> float:
+        """Seconds of one ``n``-token decode step after the prefix and ``suffix``."""
+        self.restore()
+        self.eval(suffix, self.p.eval_chunk)
+        step = [int(t) for t in suffix[-n:]]
+        arr = (self.L.llama_token * len(step))(*step)
+        t0 = time.perf_counter()
+        if self.L.llama_decode(self.ctx, self.L.llama_batch_get_one(arr, len(step))) != 0:
+            raise EngineError("llama_decode failed")
+        self.L.llama_synchronize(self.ctx)
+        return time.perf_counter() - t0
+
+
+def calibrate(m: "_Llama", suffix: Sequence[int], n_decode: int, n_batch_step: int = 8) -> dict[str, float]:
+    """Two throw-away generations after the prefix; the per-token time estimates used by
+    the wall-clock budget are then set from the second one (the first pays one-off costs),
+    and the cost of each further token of a batched decode step (jump-forward) from one
+    ``n_batch_step``-token step."""
+    for _ in range(2):
+        g = m.generate(list(suffix), n_decode, None, None, use_prefix=True)
+    if len(suffix) > 1:
+        m.sec_per_prompt_token = g.timings_ms["prompt_eval"] / 1e3 / len(suffix)
+    if g.n_generated > 1:
+        m.sec_per_decode_token = (g.timings_ms["decode"] - g.timings_ms["sample"]) / 1e3 / g.n_generated
+        m.sec_per_sample = g.timings_ms["sample"] / 1e3 / max(1, g.n_sampled)
+    k = min(n_batch_step, len(suffix))
+    if k > 1:
+        m.sec_per_batch_token = max(0.0, (m.time_step(suffix, k) - m.sec_per_decode_token) / (k - 1))
+    return {"sec_per_prompt_token": m.sec_per_prompt_token, "sec_per_decode_token": m.sec_per_decode_token,
+            "sec_per_batch_token": m.sec_per_batch_token, "sec_per_sample": m.sec_per_sample}
 
 
 class LlamaEngine:
@@ -425,21 +600,26 @@ class LlamaEngine:
         return self.submit(job)
 
     def generate(self, full_text: str, max_tokens: int, grammar: str | None = None,
-                 deadline: float | None = None) -> Future:
-        """Future of a ``Generation`` for a full prompt that starts with the prefix."""
+                 deadline: float | None = None, jump: Any = None) -> Future:
+        """Future of a ``Generation`` for a full prompt that starts with the prefix
+        (``jump``: a ``jump.Automaton`` of the grammar's language → jump-forward decoding)."""
         def job(m: _Llama) -> Generation:
             toks = m.tokenize(full_text)
             pre = m.prefix_tokens or []
             if not pre or toks[:len(pre)] != pre:
                 raise PrefixMismatch("the full prompt does not start with the cached prefix tokens")
-            return m.generate(toks[len(pre):], max_tokens, grammar, deadline, use_prefix=True)
+            return m.generate(toks[len(pre):], max_tokens, grammar, deadline, use_prefix=True, jump=jump)
         return self.submit(job)
 
     def generate_tokens(self, suffix: Sequence[int], max_tokens: int, grammar: str | None = None,
-                        deadline: float | None = None, use_prefix: bool = True) -> Future:
+                        deadline: float | None = None, use_prefix: bool = True, jump: Any = None) -> Future:
         """Future of a ``Generation`` after the current prefix (use_prefix=False: evaluate
         prefix and suffix from an empty context — the cold path)."""
-        return self.submit(lambda m: m.generate(list(suffix), max_tokens, grammar, deadline, use_prefix))
+        return self.submit(lambda m: m.generate(list(suffix), max_tokens, grammar, deadline, use_prefix, jump))
+
+    def calibrate(self, suffix: Sequence[int], n_decode: int = 8) -> Future:
+        """Future of the calibrated per-token estimates (see :func:`calibrate`)."""
+        return self.submit(lambda m: calibrate(m, suffix, n_decode))
 
     def close(self, timeout: float | None = 10.0) -> None:
         if self._thread.is_alive():

@@ -2,9 +2,10 @@
 
 Per slot: identify failed and surplus tasks; if nothing failed, do not call the model.
 Otherwise build P_data, restore the cached static prefix P_sys ⊕ P_eg, evaluate only the
-dynamic suffix, decode greedily under the reply grammar within the budget (tokens;
-in serve also wall-clock), keep every complete action parsed so far, and run them
-through the deterministic checker.  No model → the heuristic, with a logged warning.
+dynamic suffix, decode greedily under the reply grammar within the budget (output tokens;
+in serve also wall-clock) — with jump-forward decoding (``llm.jump_forward``) only the
+values are decoded, the grammar-forced text in between is injected — keep every complete
+action parsed so far, and run them through the deterministic checker.  No model → the heuristic, with a logged warning.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from .checker import check
 from .engine import EngineError, EngineParams, LlamaEngine, PrefixInfo, _Llama
 from .facts import slot_facts
 from .heuristic import HeuristicMacro
+from .jump import Automaton, Unsupported
 from .prompt import ChatRenderer, PromptError, PromptSet, StaticPrefix
 
 log = structlog.get_logger("edgesched.llm")
@@ -34,6 +36,16 @@ log = structlog.get_logger("edgesched.llm")
 @lru_cache(maxsize=256)
 def _grammar(schema_json: str) -> str:
     return grammar_from_schema(json.loads(schema_json))
+
+
+@lru_cache(maxsize=256)
+def _automaton(schema_json: str) -> Automaton | None:
+    """The jump-forward matcher of a reply schema (None: a schema it does not model)."""
+    try:
+        return Automaton(json.loads(schema_json))
+    except Unsupported as exc:
+        log.warning("macro.llm.jump_forward_unsupported", error=str(exc))
+        return None
 
 
 def build_static(prompts: PromptSet, model_facts: dict[str, Any]) -> StaticPrefix:
@@ -73,7 +85,8 @@ class LlmMacro:
         self._ready: Future | None = None
         self.model_path: str = ""
         self._totals: dict[str, Any] = {"slots": 0, "calls": 0, "fallbacks": 0, "invalid_replies": 0, "accepted": 0,
-                                        "rejected": 0, "by_reason": {}, "stops": {}}
+                                        "rejected": 0, "by_reason": {}, "stops": {}, "generated_tokens": 0,
+                                        "sampled_tokens": 0}
         try:
             params = EngineParams.from_config(cfg, model_path)
             self.model_path = params.model_path
@@ -111,8 +124,15 @@ class LlmMacro:
         return self.engine is not None and self.static is not None
 
     def warmup(self) -> None:
-        """Load the model and restore or compute the prefix cache (the daemon calls it)."""
-        self.ensure_ready()
+        """Load the model and restore or compute the prefix cache (the daemon calls it);
+        in serve mode also calibrate the per-token times the wall-clock budget relies on."""
+        if self.ensure_ready() and self.mode == "serve":
+            try:
+                probe = self.engine.tokenize("failed=[] surplus=[] " * 4)
+                est = self.engine.calibrate(probe, n_decode=8).result()
+                log.info("macro.llm.calibrated", **{k: round(v * 1e3, 3) for k, v in est.items()})
+            except Exception as exc:  # noqa: BLE001 - calibration is an optimisation, never fatal
+                log.warning("macro.llm.calibration_failed", error=str(exc))
 
     def model_info(self) -> dict[str, Any]:
         p = self.prefix
@@ -136,6 +156,8 @@ class LlmMacro:
             t["calls"] += 1
             t["invalid_replies"] += int(info.get("invalid_reply", 0))
             t["stops"][info["stop"]] = t["stops"].get(info["stop"], 0) + 1
+            t["generated_tokens"] += int(info.get("generated_tokens", 0))
+            t["sampled_tokens"] += int(info.get("sampled_tokens", 0))
         t["accepted"] += len(res.actions)
         t["rejected"] += len(res.rejected)
         for k, v in info.get("by_reason", {}).items():
@@ -172,8 +194,9 @@ class LlmMacro:
                   if self.cfg.llm.narrow_grammar else reply_schema(self.cfg))
         try:
             full = self.static.full_text(data)
-            gen = self.engine.generate(full, int(self.cfg.llm.token_budget), _grammar(json.dumps(schema)),
-                                       deadline).result()
+            sj = json.dumps(schema)
+            gen = self.engine.generate(full, int(self.cfg.llm.token_budget), _grammar(sj), deadline,
+                                       jump=_automaton(sj) if self.cfg.llm.jump_forward else None).result()
         except Exception as exc:  # noqa: BLE001 - never an exception out of adjust
             log.warning("macro.llm.call_failed", slot=inp.slot, error=f"{type(exc).__name__}: {exc}")
             return self._fallback_result(inp, f"{type(exc).__name__}: {exc}")
@@ -182,12 +205,16 @@ class LlmMacro:
             log.warning("macro.llm.invalid_reply", slot=inp.slot, error=error, reply=gen.text[:200])
         res = check(actions, inp, self.cfg)
         info = {"called": True, **base, "prompt_tokens": gen.n_suffix, "prompt_evaluated": gen.n_prompt_evaluated,
-                "generated_tokens": gen.n_generated, "stop": gen.stop, "invalid_reply": int(error is not None), "actions_parsed": len(actions), "accepted": len(res.accepted),
-                "rejected": len(res.rejected), "by_reason": res.by_reason}
+                "generated_tokens": gen.n_generated, "sampled_tokens": gen.n_sampled, "forced_tokens": gen.n_forced,
+                "head_tokens": gen.n_head, "decode_steps": gen.n_steps, "jump_forward": gen.jump,
+                "stop": gen.stop, "invalid_reply": int(error is not None), "actions_parsed": len(actions),
+                "accepted": len(res.accepted), "rejected": len(res.rejected), "by_reason": res.by_reason}
+        if gen.desync:
+            info["jump_desync"] = gen.desync
         timings = {k: float(v) for k, v in gen.timings_ms.items()}
         timings["macro_total"] = (time.perf_counter() - t0) * 1e3
         log.info("macro.llm", slot=inp.slot, rationale=rationale, accepted=len(res.accepted),
                  rejected=len(res.rejected), by_reason=res.by_reason, stop=gen.stop,
-                 prompt_tokens=gen.n_suffix, generated_tokens=gen.n_generated)
+                 prompt_tokens=gen.n_suffix, generated_tokens=gen.n_generated, sampled_tokens=gen.n_sampled)
         return MacroResult(alloc=res.alloc, actions=res.accepted, rejected=res.rejected, rationale=rationale,
                            info=info, timings_ms=timings)

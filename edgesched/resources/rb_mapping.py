@@ -90,3 +90,119 @@ def assign_rbs(quota: np.ndarray, gain_db: np.ndarray) -> np.ndarray:
 
 def allocation_from_quota(quota: np.ndarray, power_dbm: np.ndarray, links: Links) -> Allocation:
     return Allocation(rb_link=assign_rbs(quota, links.gain_db), power_dbm=np.asarray(power_dbm, float))
+
+
+# ---------------------------------------------------------------- learned priorities (DDPG, §III-B-1)
+def mean_gain_db(links: Links) -> np.ndarray:
+    """(M, 2) channel quality of every link: its per-RB gain over noise at 0 dBm, averaged
+    in dB over the N_RB blocks (``links.gain_db``; a missing G2A link stays at NO_LINK_DB)."""
+    return links.gain_db.mean(axis=2)
+
+
+def spectral_split(quality_db: np.ndarray, power_dbm: np.ndarray | float, in_use: np.ndarray) -> np.ndarray:
+    """(M, 2) split φ of each vehicle's priority over its links in use, Σ_link φ = 1.
+
+    φ ∝ the link's spectral efficiency on one RB at power P, log2(1 + 10^((P + Q̄)/10))
+    (eq. V2I_rate): the better link gets the larger part of the vehicle's quota.  Links not
+    in use get 0; a vehicle with one link gives it all.  The DDPG mapping evaluates it at
+    P_max, so that the split depends on the channels only, not on the power action.
+    """
+    snr_db = np.clip(np.asarray(power_dbm, float) + quality_db, -60.0, 200.0)
+    se = np.log2(1.0 + 10.0 ** (snr_db / 10.0))
+    se = np.where(in_use, np.maximum(se, 1e-9), 0.0)
+    tot = se.sum(axis=1, keepdims=True)
+    return np.divide(se, tot, out=np.zeros_like(se), where=tot > 0)
+
+
+def priority_quota(r_f: np.ndarray, split: np.ndarray, in_use: np.ndarray, n_rb: int) -> np.ndarray:
+    """(M, 2) RB quotas from priorities r_f (M,) (eq. 7): link weight w = r_f · φ.
+
+    Quotas are the largest-remainder proportions of w over the ``n_rb`` RBs, every link in
+    use ≥ 1 RB (``link_quota``).  With more links in use than RBs, the ``n_rb`` links of
+    largest weight get one RB each and the rest none (ties: V2I before G2A, lower vehicle
+    index first), so the priorities decide who is served.
+    """
+    w = np.asarray(r_f, float)[:, None] * split
+    return link_quota(w, in_use, n_rb)
+
+
+def assign_rbs_fast(quota: np.ndarray, gain_db: np.ndarray) -> np.ndarray:
+    """Same result as ``assign_rbs`` (greedy by gain, one RB per link per round, links ordered
+    by larger quota then lower code), with every link's RB preference order sorted once.
+
+    In ``assign_rbs`` every link that picks in a round loses one unit of remaining quota, so
+    the round order is the initial order (−quota, code) restricted to links still needing
+    RBs; a link's pick is its best RB that is still free.
+    """
+    n_rb = gain_db.shape[2]
+    rb_link = np.full(n_rb, -1, dtype=np.int64)
+    flat = quota.reshape(-1).astype(np.int64)
+    codes = np.flatnonzero(flat > 0)
+    if codes.size == 0:
+        return rb_link
+    codes = codes[np.lexsort((codes, -flat[codes]))]
+    g = gain_db.reshape(-1, n_rb)[codes]
+    prefs = np.argsort(-g, axis=1, kind="stable").tolist()   # ties → lower RB index, as argmax
+    remaining = flat[codes].tolist()
+    ptr = [0] * len(prefs)
+    free = [True] * n_rb
+    owner = [-1] * n_rb
+    left = n_rb
+    active = list(range(len(prefs)))
+    code_list = codes.tolist()
+    while left and active:
+        nxt = []
+        for k in active:
+            if not left:
+                break
+            pk, p = prefs[k], ptr[k]
+            while not free[pk[p]]:
+                p += 1
+            r = pk[p]
+            ptr[k] = p + 1
+            free[r] = False
+            owner[r] = code_list[k]
+            left -= 1
+            remaining[k] -= 1
+            if remaining[k] > 0:
+                nxt.append(k)
+        active = nxt
+    rb_link[:] = owner
+    return rb_link
+
+
+def compute_share(size_mb: np.ndarray, links: Links, cap_bs_mb: float, cap_uav_mb: float) -> np.ndarray:
+    """(M, 2) fair compute share (Mb per Mb of load) of the node behind each link: the BS's
+    capacity f_I Δt / c over the slot's total load, the UAV's f_u Δt / c over the load of the
+    vehicles associated with it (eqs. 25–26); 0 where a vehicle has no UAV."""
+    size = np.asarray(size_mb, float)
+    assoc = links.assoc
+    has = assoc >= 0
+    share = np.zeros((size.shape[0], 2))
+    share[:, V2I] = cap_bs_mb / max(float(size[size > 0].sum()), 1e-9)
+    if has.any():
+        d_u = np.bincount(assoc[has], weights=size[has], minlength=int(assoc.max()) + 1)
+        share[has, G2A] = cap_uav_mb / np.maximum(d_u[assoc[has]], 1e-9)
+    return share
+
+
+def link_split(quality_db: np.ndarray, power_dbm: np.ndarray | float, in_use: np.ndarray,
+               share: np.ndarray) -> np.ndarray:
+    """(M, 2) split φ of each vehicle's priority over its links in use, Σ_link φ = 1:
+    φ ∝ spectral efficiency on one RB (``spectral_split``) × the compute share of the node
+    behind the link (``compute_share``).  A link's RBs are worth the bits it carries and the
+    computing they reach: a vehicle whose UAV is lightly loaded gets more of its part on G2A,
+    which leaves the shared BS to the vehicles without a UAV."""
+    w = spectral_split(quality_db, power_dbm, in_use) * np.where(in_use, share, 0.0)
+    tot = w.sum(axis=1, keepdims=True)
+    return np.divide(w, tot, out=np.zeros_like(w), where=tot > 0)
+
+
+def priority_allocation(r_f: np.ndarray, power_dbm: np.ndarray, size_mb: np.ndarray, links: Links,
+                        n_rb: int, split: np.ndarray) -> Allocation:
+    """Priorities r_f (M,) and powers (M, 2) dBm → an Allocation: quotas by ``priority_quota``
+    with the split φ (M, 2) of each vehicle's part (``link_split``), RB indices greedily by
+    gain (``assign_rbs_fast``)."""
+    use = links_in_use(size_mb, links)
+    quota = priority_quota(r_f, split, use, n_rb)
+    return Allocation(rb_link=assign_rbs_fast(quota, links.gain_db), power_dbm=np.asarray(power_dbm, float))

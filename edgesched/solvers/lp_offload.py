@@ -125,8 +125,8 @@ def build_lp(prob: OffloadProblem, q_hat: np.ndarray, cfg: Config) -> dict[str, 
         hi_all.append(hi)
     # con_uav_cap: one row per UAV that serves someone; con_inf_cap: one row.
     # capacities in Mb (rows scaled by 1e-6 to keep the matrix well conditioned)
-    cap_u = cp.f_uav_hz * cfg.fleet.slot_s / cp.cycles_per_bit * 1e-6
-    cap_i = cp.f_bs_hz * cfg.fleet.slot_s / cp.cycles_per_bit * 1e-6
+    cap_u = cfg.lp.capacity_factor * cp.f_uav_hz * cfg.fleet.slot_s / cp.cycles_per_bit * 1e-6
+    cap_i = cfg.lp.capacity_factor * cp.f_bs_hz * cfg.fleet.slot_s / cp.cycles_per_bit * 1e-6
     if u.size:
         order = u[np.argsort(assoc[u], kind="stable")]
         uav_ids, counts = np.unique(assoc[order], return_counts=True)

@@ -1,0 +1,127 @@
+"""DDPG action → RB mapping (eq. 7): quotas from priorities, greedy RB indices, invariants."""
+
+import numpy as np
+from hypothesis import given, settings, strategies as st
+
+from edgesched.agents import ddpg_features as feat
+from edgesched.config import Config
+from edgesched.model.links import NO_LINK_DB
+from edgesched.resources.rb_mapping import (assign_rbs, assign_rbs_fast, compute_share, link_quota, link_split,
+                                            links_in_use, mean_gain_db, priority_allocation, priority_quota,
+                                            spectral_split)
+from edgesched.types import Links
+
+CFG = Config()
+N_RB = CFG.channel.n_rb
+P_MAX = CFG.channel.p_max_dbm
+
+
+def random_links(rng: np.random.Generator, m: int, n_uavs: int = 5) -> tuple[np.ndarray, Links]:
+    size = rng.choice(CFG.tasks.sizes_mb, size=m)
+    assoc = np.where(rng.random(m) < 0.5, rng.integers(0, n_uavs, m), -1)
+    gain = np.empty((m, 2, N_RB))
+    gain[:, 0] = rng.normal(33, 12, (m, N_RB))
+    gain[:, 1] = np.where((assoc >= 0)[:, None], rng.normal(37, 2, (m, N_RB)), NO_LINK_DB)
+    alpha = np.zeros((n_uavs, m), bool)
+    alpha[assoc[assoc >= 0], np.flatnonzero(assoc >= 0)] = True
+    links = Links(alpha=alpha, assoc=assoc, gain_db=gain, g2a_pathloss_db=np.where(assoc >= 0, 80.0, np.nan),
+                  v2i_pathloss_db=np.full(m, 90.0))
+    return size, links
+
+
+def check_allocation(size, links, r_f, p_norm):
+    split = feat.mapping_split(size, links, mean_gain_db(links), CFG)
+    alloc = priority_allocation(r_f, feat.power_dbm(p_norm, CFG), size, links, N_RB, split)
+    m = size.shape[0]
+    use = links_in_use(size, links)
+    owners = alloc.rb_link[alloc.rb_link >= 0]
+    assert alloc.rb_link.shape == (N_RB,)
+    assert owners.size <= N_RB                                  # never more than the 55 RBs
+    assert np.all(alloc.rb_link >= -1) and np.all(alloc.rb_link < 2 * m)
+    counts = alloc.counts(m)                                    # one owner per RB: rb_link is a map
+    assert counts.sum() == owners.size
+    assert np.all(counts[~use] == 0)                           # no RB on a link that is not in use
+    n_use = int(use.sum())
+    if n_use <= N_RB:
+        assert np.all(counts[use] >= 1)                        # every active link gets ≥ 1 RB
+        assert owners.size == (N_RB if n_use else 0)           # all RBs handed out
+    else:
+        assert owners.size == N_RB and counts.max() == 1       # one RB each for the top-priority links
+        weight = r_f[:, None] * split
+        w, served = weight[use], weight[counts == 1]
+        assert served.min() >= np.sort(w)[::-1][N_RB - 1] - 1e-12
+    p = alloc.power_dbm
+    assert p.shape == (m, 2)
+    assert np.all(p >= CFG.channel.p_min_dbm - 1e-9) and np.all(p <= CFG.channel.p_max_dbm + 1e-9)
+    return alloc
+
+
+@given(st.integers(1, 120), st.integers(0, 2**32 - 1))
+@settings(max_examples=150, deadline=None)
+def test_mapping_invariants_random_slots(m, seed):
+    rng = np.random.default_rng(seed)
+    size, links = random_links(rng, m)
+    r_f = rng.uniform(1e-3, 1 - 1e-3, m)
+    if rng.random() < 0.2:
+        r_f = np.full(m, 0.5)                                  # ties
+    check_allocation(size, links, r_f, rng.uniform(0, 1, m))
+
+
+@given(st.integers(0, 2**32 - 1))
+@settings(max_examples=15, deadline=None)
+def test_mapping_invariants_500_vehicles(seed):
+    rng = np.random.default_rng(seed)
+    size, links = random_links(rng, 500)
+    check_allocation(size, links, rng.uniform(1e-3, 1 - 1e-3, 500), rng.uniform(0, 1, 500))
+
+
+def test_priorities_steer_quotas():
+    rng = np.random.default_rng(3)
+    size, links = random_links(rng, 10)
+    size[:] = 1.0
+    use = links_in_use(size, links)
+    split = spectral_split(mean_gain_db(links), np.full((10, 2), 23.0), use)
+    r_f = np.full(10, 0.1)
+    r_f[4] = 0.9
+    q = priority_quota(r_f, split, use, N_RB)
+    assert q.sum() == N_RB
+    assert q[4].sum() == q.sum(axis=1).max() and q[4].sum() > 3 * np.median(q.sum(axis=1))
+
+
+def test_link_split_follows_the_compute_share():
+    rng = np.random.default_rng(5)
+    size, links = random_links(rng, 40)
+    size[:] = 1.0
+    use = links_in_use(size, links)
+    share = compute_share(size, links, 9.0, 5.0)
+    assert np.allclose(share[:, 0], 9.0 / 40)                 # BS: its capacity over the whole load
+    d_u = np.bincount(links.assoc[links.assoc >= 0], minlength=5)
+    has = links.assoc >= 0
+    assert np.allclose(share[has, 1], 5.0 / d_u[links.assoc[has]])   # UAV: over its own vehicles' load
+    equal_q = np.full((40, 2), 35.0)                          # same channel on both links
+    split = link_split(equal_q, 23.0, use, share)
+    assert np.allclose(split[use.any(axis=1)].sum(axis=1), 1.0)
+    both = use.all(axis=1)
+    assert np.allclose(split[both, 1] / split[both, 0], share[both, 1] / share[both, 0])
+
+
+def test_spectral_split_sums_to_one_on_used_links():
+    rng = np.random.default_rng(4)
+    size, links = random_links(rng, 40)
+    use = links_in_use(size, links)
+    s = spectral_split(mean_gain_db(links), np.full((40, 2), 10.0), use)
+    act = use.any(axis=1)
+    assert np.allclose(s[act].sum(axis=1), 1.0)
+    assert np.all(s[~use] == 0)
+    one = act & ~use[:, 1]
+    assert np.all(s[one, 0] == 1.0)                          # a vehicle without UAV gives V2I all of it
+
+
+@given(st.integers(1, 90), st.integers(0, 2**32 - 1), st.booleans())
+@settings(max_examples=150, deadline=None)
+def test_fast_assignment_equals_reference(m, seed, over):
+    rng = np.random.default_rng(seed)
+    in_use = np.stack([rng.random(m) < 0.8, rng.random(m) < 0.5], axis=1)
+    quota = rng.integers(0, 4, (m, 2)) * in_use if over else link_quota(rng.random((m, 2)), in_use, N_RB)
+    gain = np.round(rng.normal(30, 10, (m, 2, N_RB)), int(rng.integers(0, 2)))   # rounding makes ties
+    assert np.array_equal(assign_rbs_fast(quota, gain), assign_rbs(quota, gain))

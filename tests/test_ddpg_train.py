@@ -1,0 +1,94 @@
+"""`edgesched train` on a tiny trace: deterministic weights, checkpoint + metadata + PNG."""
+
+import json
+
+import pytest
+import torch
+from click.testing import CliRunner
+
+from edgesched.agents.ddpg import load_agent
+from edgesched.agents.train import train
+from edgesched.cli import main
+from edgesched.config import load
+from edgesched.io.generate import generate_trace
+from edgesched.stages import StageError
+
+SMALL = ["resources.batch_size=8", "resources.buffer_size=100", "resources.hidden=16"]
+
+
+@pytest.fixture(scope="module")
+def tiny_trace(tmp_path_factory):
+    d = tmp_path_factory.mktemp("traces")
+    path = d / "tiny.mcap"
+    generate_trace(path, load(None), slots=10, vehicles=12, uavs=2, loads=[10.0], seed=100, progress=False)
+    return str(path)
+
+
+def test_tiny_training_is_deterministic_and_writes_outputs(tiny_trace, tmp_path):
+    cfg = load(None, SMALL)
+    metas = []
+    for d in ("a", "b"):
+        metas.append(train("ddpg", cfg, [tiny_trace], episodes=2, seed=9, out=tmp_path / d / "ddpg_actor.pt",
+                           trajectory="hover"))
+    a, b = (tmp_path / d / "ddpg_actor.pt" for d in ("a", "b"))
+    assert a.read_bytes() == b.read_bytes()                    # same seed → same checkpoint bytes
+    assert metas[0]["checkpoint_sha256"] == metas[1]["checkpoint_sha256"]
+    meta = json.loads((tmp_path / "a" / "ddpg_actor.json").read_text())
+    for key in ("config_hash", "layout", "network", "curve", "seed", "traces", "wall_time_s"):
+        assert key in meta
+    assert meta["seed"] == 9 and len(meta["curve"]) == 2 and meta["network"]["hidden"] == 16
+    assert meta["traces"][0]["scenario"]["seed"] == "100"
+    assert meta["curve"][1]["updates"] > 0
+    assert (tmp_path / "a" / "ddpg_actor.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    agent = load_agent(cfg, a)                                 # loads back with the training config
+    assert agent.info["seed"] == 9
+
+    other = train("ddpg", cfg, [tiny_trace], episodes=2, seed=10, out=tmp_path / "c" / "x.pt", trajectory="hover")
+    assert other["checkpoint_sha256"] != metas[0]["checkpoint_sha256"]
+
+
+@pytest.mark.parametrize("target", ["global", "vehicle"])
+def test_training_with_discount_uses_target_networks(tiny_trace, tmp_path, target):
+    cfg = load(None, SMALL + ["resources.gamma=0.5", f"resources.critic_target={target}"])
+    meta = train("ddpg", cfg, [tiny_trace], episodes=2, seed=1, out=tmp_path / "g.pt", trajectory="hover")
+    assert meta["curve"][-1]["updates"] > 0
+    assert all(torch.isfinite(p).all() for p in load_agent(cfg, tmp_path / "g.pt").actor.parameters())
+
+
+def test_training_with_validation_keeps_the_best_weights(tiny_trace, tmp_path):
+    cfg = load(None, SMALL)
+    meta = train("ddpg", cfg, [tiny_trace], episodes=3, seed=2, out=tmp_path / "v.pt", trajectory="hover",
+                 eval_trace=tiny_trace, eval_every=1)
+    ratios = [r["eval_ratio"] for r in meta["curve"]]
+    assert all(r is not None and r > 0 for r in ratios)
+    assert meta["selected_episode"] == int(min(range(3), key=lambda i: ratios[i]))
+    assert meta["eval_baseline"]["stage"] == "static"
+
+
+def test_held_out_traces_are_refused(tmp_path):
+    held = tmp_path / "held.mcap"
+    generate_trace(held, load(None), slots=2, vehicles=4, uavs=1, loads=[2.0], seed=1, progress=False)
+    with pytest.raises(StageError, match="held-out"):
+        train("ddpg", load(None, SMALL), [str(held)], episodes=1, seed=0, out=tmp_path / "h.pt")
+
+
+def test_train_command(tiny_trace, tmp_path):
+    out = tmp_path / "cli.pt"
+    args = ["train", "--trace", tiny_trace, "--episodes", "1", "--seed", "3", "-o", str(out), "--trajectory", "hover",
+            "--no-progress"] + sum((["--set", s] for s in SMALL), [])
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 0, res.output
+    assert out.is_file() and out.with_suffix(".json").is_file() and out.with_suffix(".png").is_file()
+    assert "wrote" in res.output
+    bad = CliRunner().invoke(main, ["train", "--trace", str(tmp_path / "none.mcap"), "--episodes", "1",
+                                    "-o", str(tmp_path / "n.pt"), "--no-progress"])
+    assert bad.exit_code != 0 and "not found" in bad.output
+
+
+def test_replay_with_a_bad_checkpoint_is_a_clean_error(tiny_trace, tmp_path):
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"PK\x03\x04 not really")
+    res = CliRunner().invoke(main, ["replay", tiny_trace, "--trajectory", "hover", "--resources", "ddpg",
+                                    "--macro", "none", "--set", f"resources.checkpoint={junk}", "-q"])
+    assert res.exit_code == 1
+    assert "junk.pt is not a DDPG checkpoint" in res.output and "Traceback" not in res.output
