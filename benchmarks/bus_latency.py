@@ -104,10 +104,17 @@ def run_one(trace: str, slots: int | None, stages: dict[str, str], mode: str, st
         bus = pb.latency_ms
         k = min(len(bus), len(slot_ms))
         overhead = [b - s for b, s in zip(bus[:k], slot_ms[:k])]
+        deadline_ms = cfg.fleet.slot_s * 1e3
+        served = json.loads((tmp / "serve.json").read_text()) if (tmp / "serve.json").exists() else {}
+        llm = served.get("macro_llm") or {}
         return {"stages": stages, "mode": mode, "slots": summary["slots_published"],
                 "assignments": summary["assignments_received"], "timeouts": summary["timeouts"],
                 "ready_s": round(ready_s, 3), "publish_to_assignment_ms": _pct(bus),
                 "pipeline_slot_ms": _pct(slot_ms), "bus_overhead_ms": _pct(overhead),
+                "over_slot_deadline": sum(1 for b in bus if b > deadline_ms),
+                "success_rate": served.get("success_rate"), "objective": served.get("objective"),
+                "macro_calls": served.get("macro_calls"), "macro_kept": served.get("macro_kept"),
+                "checker": served.get("checker"), "llm_stops": llm.get("stops"),
                 "exit_code": serve.returncode}
     finally:
         for p in reversed(procs):
@@ -145,7 +152,7 @@ def main() -> int:
                                 args.sets))
         except Exception as exc:  # noqa: BLE001 - report what ran
             rows.append({"stages": stages, "mode": args.mode, "error": f"{type(exc).__name__}: {exc}"})
-    head = f"{'stages':<28} {'slots':>5} {'to':>3} {'ready s':>8} {'p50 ms':>8} {'p99 ms':>8} {'slot p50':>9} {'bus p50':>8} {'bus p99':>8}"
+    head = f"{'stages':<28} {'slots':>5} {'to':>3} {'ready s':>8} {'p50 ms':>8} {'p99 ms':>8} {'slot p50':>9} {'bus p50':>8} {'bus p99':>8} {'>slot':>5} {'success':>8} {'kept':>5} {'acc/rej':>8}"
     print(f"bus latency, {args.trace}, mode {args.mode}, {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} cpus")
     print(head)
@@ -156,7 +163,11 @@ def main() -> int:
             continue
         a, s, o = r["publish_to_assignment_ms"], r["pipeline_slot_ms"], r["bus_overhead_ms"]
         print(f"{name:<28} {r['slots']:>5} {r['timeouts']:>3} {r['ready_s']:>8.2f} {a['p50']:>8.2f} {a['p99']:>8.2f} "
-              f"{s['p50']:>9.2f} {o['p50']:>8.2f} {o['p99']:>8.2f}")
+              f"{s['p50']:>9.2f} {o['p50']:>8.2f} {o['p99']:>8.2f} {r.get('over_slot_deadline', 0):>5} "
+              f"{r.get('success_rate') or 0:>8.4f} {r.get('macro_kept') or 0:>5} "
+              f"{(r.get('checker') or {}).get('accepted', 0):>4}/{(r.get('checker') or {}).get('rejected', 0):<3}")
+        if r.get("llm_stops"):
+            print(f"{'':<28} LLM stops: {r['llm_stops']}")
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps({"trace": args.trace, "slots": args.slots, "mode": args.mode,
                                            "python": platform.python_version(), "cpus": os.cpu_count(),

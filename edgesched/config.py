@@ -201,6 +201,9 @@ class SocpConfig:
 class LpConfig:
     iterations: int = c(2, PAPER_TEXT + " (LP → macro → LP)", "", "LP solves per slot (alternating with FIFO simulation)")
     history_window: int = c(200, IMPL, "", "queue-delay samples kept per node and size bucket")
+    queue_term: str = c("paper", PAPER_TEXT + " (eq. global_opt, con_inf_time, con_uav_time: T ≥ … + Q̂ on every usable branch)", "",
+                        "paper: T_m ≥ (D/R + Dc/f) γ + Q̂ (Q̂ bounds T_m even when γ = 0); envelope: T_m ≥ (D/R + Dc/f + Q̂) γ, "
+                        "the convex envelope of 'Q̂ only if the branch is used'")
     capacity_factor: float = c(1.0, PAPER_TEXT + " (con_uav_cap, con_inf_cap: D_max = f Δt / c)", "",
                                "multiplies the per-slot compute capacities of the LP; > 1 lets the LP queue work "
                                "past the slot as the FIFO simulation does (see README, evaluation)")
@@ -260,6 +263,11 @@ class LlmConfig:
     n_ctx: int = c(4096, IMPL, "", "context length")
     token_budget: int = c(96, IMPL, "tokens", "max generated tokens per call")
     wall_budget_ms: float = c(600.0, IMPL, "ms", "wall-clock budget per call in serve")
+    budget_safety: float = c(1.5, IMPL + ": per-token estimates drift with load and context length", "",
+                             "serve: a suffix chunk or decode step starts only if its estimated time × this fits in the budget")
+    serve_fallback: bool = c(True, IMPL + ": the slot still gets the baseline's adjustment when the model is too slow", "",
+                             "serve: when the wall budget ends before the model has written a complete action, apply the "
+                             "heuristic's actions instead (counted in macro_llm.fallbacks)")
     surplus_slack_s: float = c(0.4, IMPL, "s", "surplus = finishes this much before the deadline with > 1 RB")
     max_listed: int = c(6, IMPL, "", "failed / surplus tasks listed in the prompt, each")
     n_batch: int = c(512, IMPL, "tokens", "llama.cpp batch size (prefix evaluated in chunks of this)")
@@ -499,6 +507,8 @@ def validate(cfg: Config) -> None:
         (ch.n_rb >= 1, "channel: the band holds no resource block"),
         (cfg.fleet.n_vehicles >= 1 and cfg.fleet.n_uavs >= 0, "fleet sizes must be positive"),
         (cfg.lp.iterations >= 1, "lp.iterations must be >= 1"),
+        (cfg.lp.queue_term in ("paper", "envelope"), "lp.queue_term must be 'paper' or 'envelope'"),
+        (cfg.lp.capacity_factor > 0, "lp.capacity_factor must be > 0"),
         (cfg.mobility.speed_min_mps <= cfg.mobility.speed_max_mps, "mobility speed bounds reversed"),
         (cfg.tasks.deadline_s > 0, "tasks.deadline_s must be > 0"),
     ]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import platform
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Sequence
 
 from .config import Config, config_hash
 from .evaluation import LABELS, EvalResult, aggregate, fmt_load, label

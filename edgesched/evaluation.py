@@ -412,7 +412,8 @@ def break_even_omega_h(per_slot: list[dict[str, Any]], a: str, b: str, cfg_omega
 
 def paper_checks(rows: list[dict[str, Any]], methods: dict[str, StageChoice], loads: list[float],
                  per_slot: list[dict[str, Any]] | None = None, omega_e: float = 0.0,
-                 views: list[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
+                 views: list[dict[str, Any]] | None = None,
+                 sensing: tuple[float, float] | None = None) -> list[dict[str, Any]]:
     """The paper's qualitative findings (§V) as checks: {name, status (pass/fail/n/a), detail}."""
     agg = aggregate(rows)
     checks: list[dict[str, Any]] = []
@@ -493,6 +494,12 @@ def paper_checks(rows: list[dict[str, Any]], methods: dict[str, StageChoice], lo
                    f"with ω_h the altitude costs little against the disc area it buys (R = z tan θ_max).  The SOCP "
                    f"minimises its own objective (eq. local_opt: load-weighted coverage of the vehicles sensed within "
                    f"s_r, altitude and energy terms), not R_t.")
+            if sensing is not None:
+                s_r, theta = sensing
+                z_see = s_r / np.tan(np.radians(theta))
+                why += (f"  Its problem holds only the vehicles within s_r = {s_r:g} m, so above z = s_r / tan θ_max = "
+                        f"{z_see:.1f} m its disc outgrows what it senses and climbing gains nothing in its objective "
+                        f"(benchmarks/trajectory_pipeline.py --set uav.sensing_range_m=… measures the effect).")
         checks.append({"name": "SOCP beats MADQN on R_t", "status": "pass" if gap > 0 else "fail", "detail": detail,
                        "why": why})
         fs, fq = _method_with_trajectory(methods, "socp-fixed-alt"), _method_with_trajectory(methods, "madqn-fixed-alt")
@@ -676,7 +683,8 @@ def finish(cfg: Config, out_dir: Path, rows: list[dict[str, Any]], per_slot: lis
     """Checks, summary.json, figures and (``report``) report.md from the cells' results."""
     from .plots import eval as plots
 
-    checks = paper_checks(rows, methods, loads, per_slot, cfg.weights.omega_e, views)
+    checks = paper_checks(rows, methods, loads, per_slot, cfg.weights.omega_e, views,
+                          sensing=(cfg.uav.sensing_range_m, cfg.uav.theta_max_deg))
     summary = {"methods": {m: ch.as_dict() for m, ch in methods.items()}, "method_order": list(methods),
                "loads_mb": loads, "seeds": seeds, "slots": slots, "config_hash": config_hash(cfg),
                "aggregate": aggregate(rows), "checks": checks}

@@ -17,6 +17,7 @@ from edgesched.llm.actions import grammar_from_schema, reply_schema
 from edgesched.llm.checker import check_allocation
 from edgesched.llm.engine import EngineParams, LlamaEngine, bundled_model_path
 from edgesched.llm.facts import slot_facts
+from edgesched.llm.heuristic import HeuristicMacro
 from edgesched.llm.jump import Automaton
 from edgesched.llm.stage import LlmMacro
 from edgesched.llm.synthetic import synthetic_input
@@ -127,14 +128,34 @@ def test_token_budget_cut_keeps_only_complete_actions(macro):
 
 
 def test_wall_budget_in_serve_yields_no_late_slot(macro):
-    cfg = dataclasses.replace(CFG, llm=dataclasses.replace(CFG.llm, wall_budget_ms=0.0))
+    cfg = dataclasses.replace(CFG, llm=dataclasses.replace(CFG.llm, wall_budget_ms=0.0, serve_fallback=False))
     serve = LlmMacro.__new__(LlmMacro)
     serve.__dict__.update(macro.__dict__)
     serve.cfg, serve.mode = cfg, "serve"
     inp = failing_input()
+    t0 = time.perf_counter()
     r = serve.adjust(inp)
     assert r.info["stop"] == "wall_budget" and r.info["accepted"] == 0
+    assert r.info["prompt_evaluated"] <= 1          # not even the first suffix chunk was started
     assert np.array_equal(r.alloc.rb_link, inp.alloc.rb_link)
+    assert time.perf_counter() - t0 < 5.0           # a bound for a loaded machine, far below one decision
+
+
+def test_wall_budget_without_an_action_falls_back_to_the_heuristic_in_serve(macro):
+    cfg = dataclasses.replace(CFG, llm=dataclasses.replace(CFG.llm, wall_budget_ms=0.0))
+    serve = LlmMacro.__new__(LlmMacro)
+    serve.__dict__.update(macro.__dict__)
+    serve.cfg, serve.mode = cfg, "serve"
+    serve._totals = {**json.loads(json.dumps(macro._totals)), "fallbacks": 0, "fallback_reasons": {}, "stops": {},
+                     "calls": 0}
+    inp = failing_input()
+    r = serve.adjust(inp)
+    h = HeuristicMacro(cfg).adjust(inp)
+    assert r.info["stop"] == "wall_budget" and r.info["fallback"] == "heuristic"
+    assert r.actions == h.actions and len(r.actions) > 0
+    assert np.array_equal(r.alloc.rb_link, h.alloc.rb_link)
+    s = serve.summary()["macro_llm"]
+    assert s["fallbacks"] == 1 and s["fallback_reasons"] == {"wall_budget": 1} and s["stops"] == {"wall_budget": 1}
 
 
 def _slot_call(macro, inp, cfg=CFG):

@@ -180,3 +180,31 @@ def test_queue_estimate_iteration_zero_and_after():
     assert q0[1, 1] == 0.0  # no history for 2 Mb at UAV 0
     # iteration > 0: the previous iteration's actual waits
     assert est.previous(out)[:, 0].tolist() == out.queue_bs.tolist()
+
+
+def _one_vehicle(q_bs: float):
+    prob = OffloadProblem(bits=np.array([1e6]), deadline_s=np.ones(1), rates=np.array([[5e6, 0.0]]),
+                          power_w=np.full((1, 2), 0.2), assoc=np.array([-1]), n_uavs=0, e_flight=0.0)
+    return prob, np.array([[q_bs, 0.0]])
+
+
+def test_paper_queue_term_bounds_t_even_when_the_branch_is_unused():
+    # A BS queue estimate of 5 s, local alone takes 2 s.  Paper form: T ≥ Q̂ whatever γ^I is,
+    # so T = 5 s.  Envelope: T ≥ γ^I (D/R + Dc/f + Q̂), the LP balances it against local.
+    from edgesched.config import load
+    prob, q = _one_vehicle(5.0)
+    paper = LpOffload(CFG).solve(prob, q)
+    env = LpOffload(load(None, ["lp.queue_term=envelope"])).solve(prob, q)
+    assert paper.t_pred[0] == pytest.approx(5.0, abs=1e-6)
+    cp = CFG.compute
+    t_local = (1 - env.gamma[0, 2]) * 1e6 * cp.cycles_per_bit / cp.f_vehicle_hz
+    t_bs = env.gamma[0, 2] * (1e6 / 5e6 + 1e6 * cp.cycles_per_bit / cp.f_bs_hz + 5.0)
+    assert env.t_pred[0] < 2.0
+    assert env.t_pred[0] == pytest.approx(max(t_local, t_bs), abs=1e-6)
+    # Every envelope prediction is a lower bound of the paper one (γ Q̂ ≤ Q̂).
+    rng = np.random.default_rng(11)
+    p2 = random_problem(rng, 30, n_uavs=3)
+    q2 = rng.uniform(0, 0.5, size=(30, 2))
+    a = LpOffload(CFG).solve(p2, q2)
+    b = LpOffload(load(None, ["lp.queue_term=envelope"])).solve(p2, q2)
+    assert b.objective <= a.objective + 1e-6

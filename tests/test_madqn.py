@@ -2,9 +2,7 @@
 checkpoints (including the shipped one)."""
 
 import dataclasses
-import itertools
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest

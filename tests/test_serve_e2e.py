@@ -34,7 +34,7 @@ from edgesched.replay import run_replay
 N = 15
 FAST = ("hover", "static", "none")
 START_S = 90      # generous bounds for a loaded CI machine; not timing assertions
-RUN_S = 120
+RUN_S = 300
 
 _exe = Path(sys.executable).with_name("edgesched")
 EXE = [str(_exe)] if _exe.exists() else [sys.executable, "-c", "from edgesched.cli import main; main()"]
@@ -51,8 +51,18 @@ def trace(tmp_path_factory) -> str:
     return str(out)
 
 
+# The LLM case runs on its token budget alone (as replay does): the serve-mode wall-clock
+# budget is lifted through the config, on both sides, so the config hash matches too.
+LLM_TOKEN_BUDGET_ONLY = ("llm.wall_budget_ms=3600000",)
+
+
+def overrides(stages: tuple[str, str, str]) -> tuple[str, ...]:
+    return LLM_TOKEN_BUDGET_ONLY if stages[2] == "llm" else ()
+
+
 def stage_args(stages: tuple[str, str, str]) -> list[str]:
-    return ["--trajectory", stages[0], "--resources", stages[1], "--macro", stages[2]]
+    sets = [a for o in overrides(stages) for a in ("--set", o)]
+    return ["--trajectory", stages[0], "--resources", stages[1], "--macro", stages[2], *sets]
 
 
 @functools.lru_cache(maxsize=None)
@@ -60,7 +70,7 @@ def reference(trace: str, stages: tuple[str, str, str], n: int) -> tuple[tuple[i
     """The in-process replay's assignments (log time, payload), as `edgesched replay` runs it."""
     out = Path(tempfile.mkdtemp()) / "ref.mcap"
     choice = StageChoice(trajectory=stages[0], resources=stages[1], macro=stages[2])
-    run_replay(trace, load(None), choice, seed=0, slots=n, out=out,
+    run_replay(trace, load(None, list(overrides(stages))), choice, seed=0, slots=n, out=out,
                stage_options={"resources": {"learn": False, "seed": 0}, "macro": {"mode": "replay"}})
     return tuple(assignments(out))
 
@@ -170,9 +180,10 @@ _HAVE_DDPG = resolve_path(Config().resources.checkpoint).is_file()
 
 @pytest.mark.parametrize("stages", [
     FAST,
-    # the default trajectory and resources stages (the LLM is left out: minutes per slot on a loaded
-    # 2-core CI machine, and its serve-mode wall-clock budget makes it differ from replay by design)
     pytest.param(("socp", "ddpg", "heuristic"),
+                 marks=pytest.mark.skipif(not _HAVE_DDPG, reason="no DDPG checkpoint (edgesched train)")),
+    # the default stages, the real bundled model on its token budget (≈ 2–3 s per slot here)
+    pytest.param(("socp", "ddpg", "llm"),
                  marks=pytest.mark.skipif(not _HAVE_DDPG, reason="no DDPG checkpoint (edgesched train)")),
 ], ids=lambda s: "+".join(s))
 def test_serve_and_replay_publish_over_an_embedded_peer(trace, procs, tmp_path, stages):

@@ -31,8 +31,6 @@ With ``learn=False`` (default) the stage is a pure function of its input: infere
 from __future__ import annotations
 
 import copy
-import hashlib
-import io
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +38,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..config import Config, resolve_path
+from ..config import Config
 from ..model.channels import dbm_to_w, link_rates
 from ..model.queues import simulate
 from ..rng import rng as named_rng
@@ -48,6 +46,7 @@ from ..rng import slot_rng
 from ..resources.rb_mapping import mean_gain_db, priority_allocation
 from ..stages import OffloadProblem, ResourceInput, StageError
 from ..types import Allocation
+from . import checkpoint as ckpt
 from . import ddpg_features as feat
 from .ddpg_nets import ACTION_STREAM, Actor, Critic, FrozenActor
 from .replay_buffer import ReplayBuffer
@@ -211,46 +210,18 @@ class DdpgAgent:
 
     def save(self, path: str | Path, extra: dict[str, Any] | None = None) -> str:
         """Write the checkpoint; returns its sha256.  Same weights → same bytes."""
-        buf = io.BytesIO()
-        torch.save(self.checkpoint(extra), buf)
-        data = buf.getvalue()
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_bytes(data)
-        return hashlib.sha256(data).hexdigest()
+        return ckpt.write(self.checkpoint(extra), path)
 
     def load_state(self, ck: dict[str, Any]) -> None:
         self.actor.load_state_dict(ck["actor"])
         self.critic.load_state_dict(ck["critic"])
 
 
-def _diff(name: str, got: dict, want: dict) -> list[str]:
-    out = []
-    for k in sorted(set(got) | set(want)):
-        if got.get(k) != want.get(k):
-            out.append(f"{name}.{k}: checkpoint {got.get(k, '<missing>')!r} != config {want.get(k, '<missing>')!r}")
-    return out
-
-
 def load_agent(cfg: Config, path: str | Path, seed: int = 0) -> DdpgAgent:
     """Load a checkpoint, checking that it is one and that it fits the config; any problem
     raises ``StageError`` naming the file and the mismatch."""
-    p = resolve_path(str(path))
-    if not p.is_file():
-        raise StageError(f"DDPG checkpoint {path} not found (looked at {p}); train one with "
-                         f"`edgesched train` or pass --resources static")
-    try:
-        ck = torch.load(io.BytesIO(p.read_bytes()), map_location="cpu", weights_only=True)
-    except Exception as exc:  # torch raises many kinds for a file that is not a checkpoint
-        raise StageError(f"{p} is not a DDPG checkpoint: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}") from exc
-    if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
-        raise StageError(f"{p} is not a DDPG checkpoint (format tag {ck.get('format') if isinstance(ck, dict) else type(ck).__name__!r}, "
-                         f"expected {CHECKPOINT_FORMAT!r})")
-    if ck.get("version") != CHECKPOINT_VERSION:
-        raise StageError(f"{p}: checkpoint version {ck.get('version')!r}, this edgesched reads version {CHECKPOINT_VERSION}")
-    problems = _diff("layout", ck.get("layout") or {}, feat.layout(cfg)) + _diff("network", ck.get("network") or {}, network_spec(cfg))
-    if problems:
-        raise StageError(f"{p} does not match the configuration: " + "; ".join(problems))
+    p, ck = ckpt.read(path, "DDPG", CHECKPOINT_FORMAT, CHECKPOINT_VERSION, feat.layout(cfg), network_spec(cfg),
+                      "train one with `edgesched train` or pass --resources static")
     agent = DdpgAgent(cfg, seed)
     try:
         agent.load_state(ck)

@@ -25,8 +25,6 @@ Inference is the deterministic softmax, a pure function of (problem, Q̂).
 from __future__ import annotations
 
 import copy
-import hashlib
-import io
 from pathlib import Path
 from typing import Any
 
@@ -34,13 +32,14 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..config import Config, resolve_path
+from ..config import Config
 from ..model.energy import comm_energy, compute_energy, objective
 from ..model.queues import simulate
 from ..pipeline import StageChoice
 from ..rng import rng as named_rng
 from ..stages import OffloadProblem, StageError
 from ..types import BS, G2A, LOCAL, UAV, V2I, OffloadSolution
+from . import checkpoint as ckpt
 from .ddpg_features import capacities_mb
 
 CHECKPOINT_FORMAT = "edgesched-maddpg"
@@ -288,36 +287,12 @@ class MaddpgAgent:
                 "actor": self.actor.state_dict(), "critic": self.critic.state_dict(), "info": dict(extra or {})}
 
     def save(self, path: str | Path, extra: dict[str, Any] | None = None) -> str:
-        buf = io.BytesIO()
-        torch.save(self.checkpoint(extra), buf)
-        data = buf.getvalue()
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_bytes(data)
-        return hashlib.sha256(data).hexdigest()
-
-
-def _diff(name: str, got: dict, want: dict) -> list[str]:
-    return [f"{name}.{k}: checkpoint {got.get(k, '<missing>')!r} != config {want.get(k, '<missing>')!r}"
-            for k in sorted(set(got) | set(want)) if got.get(k) != want.get(k)]
+        return ckpt.write(self.checkpoint(extra), path)
 
 
 def load_agent(cfg: Config, path: str | Path) -> MaddpgAgent:
-    p = resolve_path(str(path))
-    if not p.is_file():
-        raise StageError(f"MADDPG checkpoint {path} not found (looked at {p}); train one with "
-                         f"`edgesched train --agent maddpg` or pass --offload lp")
-    try:
-        ck = torch.load(io.BytesIO(p.read_bytes()), map_location="cpu", weights_only=True)
-    except Exception as exc:
-        raise StageError(f"{p} is not a MADDPG checkpoint: {type(exc).__name__}") from exc
-    if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
-        raise StageError(f"{p} is not a MADDPG checkpoint (format tag {ck.get('format') if isinstance(ck, dict) else '?'!r})")
-    if ck.get("version") != CHECKPOINT_VERSION:
-        raise StageError(f"{p}: checkpoint version {ck.get('version')!r}, this edgesched reads {CHECKPOINT_VERSION}")
-    problems = _diff("layout", ck.get("layout") or {}, layout(cfg)) + _diff("network", ck.get("network") or {}, network_spec(cfg))
-    if problems:
-        raise StageError(f"{p} does not match the configuration: " + "; ".join(problems))
+    p, ck = ckpt.read(path, "MADDPG", CHECKPOINT_FORMAT, CHECKPOINT_VERSION, layout(cfg), network_spec(cfg),
+                      "train one with `edgesched train --agent maddpg` or pass --offload lp")
     agent = MaddpgAgent(cfg)
     try:
         agent.actor.load_state_dict(ck["actor"])

@@ -39,8 +39,6 @@ also serves ``--trajectory madqn-fixed-alt``, the fixed-altitude comparison of p
 from __future__ import annotations
 
 import copy
-import hashlib
-import io
 import math
 from pathlib import Path
 from typing import Any
@@ -49,7 +47,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..config import Config, resolve_path
+from ..config import Config
 from ..model.coverage import coverage_mask, coverage_radius
 from ..model.energy import flight_energy
 from ..pipeline import StageChoice
@@ -58,6 +56,7 @@ from ..rng import slot_rng
 from ..stages import StageError, TrajectoryInput
 from ..trajectory import claim_coverage
 from ..types import TrajectoryResult
+from . import checkpoint as ckpt
 
 CHECKPOINT_FORMAT = "edgesched-madqn"
 CHECKPOINT_VERSION = 1
@@ -305,37 +304,13 @@ class MadqnAgent:
                 "network": self.spec, "q": self.q.state_dict(), "info": dict(extra or {})}
 
     def save(self, path: str | Path, extra: dict[str, Any] | None = None) -> str:
-        buf = io.BytesIO()
-        torch.save(self.checkpoint(extra), buf)
-        data = buf.getvalue()
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_bytes(data)
-        return hashlib.sha256(data).hexdigest()
-
-
-def _diff(name: str, got: dict, want: dict) -> list[str]:
-    return [f"{name}.{k}: checkpoint {got.get(k, '<missing>')!r} != config {want.get(k, '<missing>')!r}"
-            for k in sorted(set(got) | set(want)) if got.get(k) != want.get(k)]
+        return ckpt.write(self.checkpoint(extra), path)
 
 
 def load_agent(cfg: Config, path: str | Path) -> MadqnAgent:
     """Load and check a checkpoint; any problem raises a one-line ``StageError``."""
-    p = resolve_path(str(path))
-    if not p.is_file():
-        raise StageError(f"MADQN checkpoint {path} not found (looked at {p}); train one with "
-                         f"`edgesched train --agent madqn` or choose another --trajectory")
-    try:
-        ck = torch.load(io.BytesIO(p.read_bytes()), map_location="cpu", weights_only=True)
-    except Exception as exc:
-        raise StageError(f"{p} is not a MADQN checkpoint: {type(exc).__name__}") from exc
-    if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
-        raise StageError(f"{p} is not a MADQN checkpoint (format tag {ck.get('format') if isinstance(ck, dict) else '?'!r})")
-    if ck.get("version") != CHECKPOINT_VERSION:
-        raise StageError(f"{p}: checkpoint version {ck.get('version')!r}, this edgesched reads {CHECKPOINT_VERSION}")
-    problems = _diff("layout", ck.get("layout") or {}, layout(cfg)) + _diff("network", ck.get("network") or {}, network_spec(cfg))
-    if problems:
-        raise StageError(f"{p} does not match the configuration: " + "; ".join(problems))
+    p, ck = ckpt.read(path, "MADQN", CHECKPOINT_FORMAT, CHECKPOINT_VERSION, layout(cfg), network_spec(cfg),
+                      "train one with `edgesched train --agent madqn` or choose another --trajectory")
     agent = MadqnAgent(cfg)
     try:
         agent.q.load_state_dict(ck["q"])

@@ -70,12 +70,13 @@ class EngineParams:
     n_batch: int = 512
     eval_chunk: int = 64
     use_extra_bufts: bool = False
+    budget_safety: float = 1.5      # wall budget: estimated cost × this must fit (not part of the cache key)
 
     @classmethod
     def from_config(cls, cfg: Config, model_path: str | None = None) -> "EngineParams":
         l = cfg.llm
         return cls(resolve_model_path(cfg, model_path), int(l.n_ctx), int(l.n_threads), int(l.n_batch),
-                   int(l.eval_chunk), bool(l.use_extra_bufts))
+                   int(l.eval_chunk), bool(l.use_extra_bufts), float(l.budget_safety))
 
     def state_params(self) -> dict[str, Any]:
         """Everything besides the prompt that shapes the saved state (part of the cache key)."""
@@ -227,11 +228,14 @@ class _Llama:
     def eval(self, tokens: Sequence[int], chunk: int, deadline: float | None = None) -> bool:
         """Evaluate ``tokens`` in chunks; False if the deadline stopped it before a chunk."""
         for i, part in enumerate(_chunks(tokens, min(chunk, self.p.n_batch))):
-            # The first chunk runs whenever time is left, so a stale (too slow) estimate
-            # corrects itself instead of stopping every later call before it starts.
+            # A chunk starts only if its estimated cost (× budget_safety) fits before the
+            # deadline.  A call stopped before its first chunk lowers the estimate by 10 %, so
+            # an estimate made under load (too slow) recovers instead of blocking every call.
             if deadline is not None:
                 now = time.monotonic()
-                if now >= deadline or (i > 0 and now + len(part) * self.sec_per_prompt_token > deadline):
+                if now + len(part) * self.sec_per_prompt_token * self.p.budget_safety > deadline:
+                    if i == 0:
+                        self.sec_per_prompt_token *= 0.9
                     return False
             arr = (self.L.llama_token * len(part))(*part)
             t0 = time.perf_counter()
@@ -484,7 +488,7 @@ class _Llama:
                 if n_past + len(step) >= self.n_ctx:
                     stop = "context_full"
                     break
-                if deadline is not None and time.monotonic() + self.step_estimate(len(step)) > deadline:
+                if deadline is not None and time.monotonic() + self.step_estimate(len(step)) * self.p.budget_safety > deadline:
                     stop = "wall_budget"
                     break
                 self._decode_step(step)

@@ -84,7 +84,7 @@ class LlmMacro:
         self.engine: LlamaEngine | None = None
         self._ready: Future | None = None
         self.model_path: str = ""
-        self._totals: dict[str, Any] = {"slots": 0, "calls": 0, "fallbacks": 0, "invalid_replies": 0, "accepted": 0,
+        self._totals: dict[str, Any] = {"slots": 0, "calls": 0, "fallbacks": 0, "fallback_reasons": {}, "invalid_replies": 0, "accepted": 0,
                                         "rejected": 0, "by_reason": {}, "stops": {}, "generated_tokens": 0,
                                         "sampled_tokens": 0}
         try:
@@ -152,7 +152,9 @@ class LlmMacro:
         info = res.info
         if info.get("fallback"):
             t["fallbacks"] += 1
-        elif info.get("called"):
+            reason = str(info.get("fallback_reason", "")).split(":")[0] or "unknown"
+            t["fallback_reasons"][reason] = t["fallback_reasons"].get(reason, 0) + 1
+        if info.get("called") and "stop" in info:
             t["calls"] += 1
             t["invalid_replies"] += int(info.get("invalid_reply", 0))
             t["stops"][info["stop"]] = t["stops"].get(info["stop"], 0) + 1
@@ -212,6 +214,16 @@ class LlmMacro:
         if gen.desync:
             info["jump_desync"] = gen.desync
         timings = {k: float(v) for k, v in gen.timings_ms.items()}
+        if self.mode == "serve" and gen.stop == "wall_budget" and not actions and self.cfg.llm.serve_fallback:
+            fb = self._fallback_result(inp, "wall_budget: no complete action")
+            log.info("macro.llm.wall_budget_fallback", slot=inp.slot, prompt_tokens=gen.n_suffix,
+                     heuristic_actions=len(fb.actions))
+            timings.update(fb.timings_ms)
+            timings["macro_total"] = (time.perf_counter() - t0) * 1e3
+            info.update({k: v for k, v in fb.info.items() if k not in ("called",)},
+                        accepted=len(fb.actions), rejected=len(fb.rejected), by_reason=dict(fb.info.get("by_reason", {})))
+            return MacroResult(alloc=fb.alloc, actions=fb.actions, rejected=fb.rejected, rationale=fb.rationale,
+                               info=info, timings_ms=timings)
         timings["macro_total"] = (time.perf_counter() - t0) * 1e3
         log.info("macro.llm", slot=inp.slot, rationale=rationale, accepted=len(res.accepted),
                  rejected=len(res.rejected), by_reason=res.by_reason, stop=gen.stop,

@@ -149,16 +149,22 @@ def coverage_rt(path: Path, per_slot: list[dict[str, Any]], methods: dict[str, S
     ax.set_title("Coverage metric R_t per slot (mean ± std over loads and seeds)", fontsize=9.5)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    xb = np.arange(len(names))
-    bx.bar(xb, means, yerr=stds, color=cols, capsize=3)
-    for x, v in zip(xb, means):
-        bx.text(x, v, f"{v:.2f}", ha="center", va="bottom", fontsize=8)
-    bx.set_xticks(xb)
-    bx.set_xticklabels(names, rotation=20, ha="right", fontsize=8)
+    _labelled_bars(bx, names, means, cols, yerr=stds)
     bx.set_ylabel("mean R_t per slot")
     bx.set_title("Average coverage metric", fontsize=9.5)
     bx.grid(alpha=0.3, axis="y")
     return _save(fig, path)
+
+
+def _labelled_bars(ax, names: list[str], values: list[float], colors: list[str], yerr: list[float] | None = None) -> np.ndarray:
+    """Bars with their value on top and the names as rotated tick labels; returns the x positions."""
+    x = np.arange(len(names))
+    ax.bar(x, values, yerr=yerr, color=colors, capsize=3 if yerr is not None else 0)
+    for xi, val in zip(x, values):
+        ax.text(xi, val, f"{val:.2f}", ha="center", va="bottom", fontsize=8)
+    ax.set_xticks(x)
+    ax.set_xticklabels(names, rotation=20, ha="right", fontsize=8)
+    return x
 
 
 def allocation_figure(path: Path, v: dict[str, Any]) -> Path:
@@ -191,15 +197,10 @@ def allocation_figure(path: Path, v: dict[str, Any]) -> Path:
     loads = [v["load_bs_mb"]] + list(v["load_uav_mb"]) + [v["load_local_mb"]]
     caps = [v["cap_bs_mb"]] + [v["cap_uav_mb"]] * len(v["load_uav_mb"]) + [None]
     cols = ["#1f77b4"] + ["#ff7f0e"] * len(v["load_uav_mb"]) + ["#2ca02c"]
-    xn = np.arange(len(nodes))
-    c.bar(xn, loads, color=cols)
+    xn = _labelled_bars(c, nodes, loads, cols)
     for xi, cap in zip(xn, caps):
         if cap is not None:
             c.hlines(cap, xi - 0.4, xi + 0.4, colors="red", linestyles="--", lw=1)
-    for xi, val in zip(xn, loads):
-        c.text(xi, val, f"{val:.2f}", ha="center", va="bottom", fontsize=8)
-    c.set_xticks(xn)
-    c.set_xticklabels(nodes, rotation=20, ha="right", fontsize=8)
     c.set_ylabel("load (Mb), red dashes = capacity f Δt / c")
     c.set_title("(c) load distribution", fontsize=10)
     for ax in (a, b):

@@ -100,14 +100,15 @@ def build_lp(prob: OffloadProblem, q_hat: np.ndarray, cfg: Config) -> dict[str, 
              np.full(n, -np.inf), np.zeros(n))
     # con_inf_time
     i = np.flatnonzero(use_i)
+    env = cfg.lp.queue_term == "envelope"
     add_rows(np.stack([GI[i], T[i]], 1),
-             np.stack([d[i] / r_i[i] + d[i] * cp.cycles_per_bit / cp.f_bs_hz, -one[i]], 1),
-             np.full(i.size, -np.inf), -qi[i])
+             np.stack([d[i] / r_i[i] + d[i] * cp.cycles_per_bit / cp.f_bs_hz + (qi[i] if env else 0.0), -one[i]], 1),
+             np.full(i.size, -np.inf), np.zeros(i.size) if env else -qi[i])
     # con_uav_time
     u = np.flatnonzero(use_u)
     add_rows(np.stack([GU[u], T[u]], 1),
-             np.stack([d[u] / r_u[u] + d[u] * cp.cycles_per_bit / cp.f_uav_hz, -one[u]], 1),
-             np.full(u.size, -np.inf), -qu[u])
+             np.stack([d[u] / r_u[u] + d[u] * cp.cycles_per_bit / cp.f_uav_hz + (qu[u] if env else 0.0), -one[u]], 1),
+             np.full(u.size, -np.inf), np.zeros(u.size) if env else -qu[u])
     # con_deadline
     add_rows(np.stack([T, XI], 1), np.stack([one, -one], 1), np.full(n, -np.inf), tmax)
 
