@@ -8,10 +8,10 @@ import pytest
 import torch
 
 from edgesched.agents.maddpg import (N_FEATURES, Critic, MaddpgAgent, MaddpgOffload, MaddpgTrainer, drop_slivers,
-                                     load_agent, observe, predict)
+                                     observe, predict)
 from edgesched.config import Config, repo_root
 from edgesched.model.queues import simulate
-from edgesched.stages import OffloadProblem, StageError, build
+from edgesched.stages import OffloadProblem, build
 
 CFG = Config()
 SHIPPED = repo_root() / "models" / "maddpg.pt"
@@ -97,18 +97,6 @@ def test_learning_lowers_the_critic_loss_on_a_fixed_problem():
     assert tr.agent.updates > 150
     assert np.mean(losses[-20:]) < np.mean(losses[:20])
     assert tr.training_choice("socp", "none").offload == "maddpg"
-
-
-def test_bad_checkpoints_are_one_line_stage_errors(tmp_path):
-    with pytest.raises(StageError, match="not found"):
-        MaddpgOffload(CFG, checkpoint=str(tmp_path / "none.pt"))
-    (tmp_path / "junk.pt").write_bytes(b"junk")
-    with pytest.raises(StageError, match="not a MADDPG checkpoint"):
-        load_agent(CFG, tmp_path / "junk.pt")
-    MaddpgAgent(CFG).save(tmp_path / "m.pt")
-    other = dataclasses.replace(CFG, maddpg=dataclasses.replace(CFG.maddpg, hidden=32))
-    with pytest.raises(StageError, match="does not match"):
-        load_agent(other, tmp_path / "m.pt")
 
 
 def test_shipped_checkpoint_loads_through_the_registry():

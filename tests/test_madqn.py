@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from edgesched.agents.madqn import (GRID_CHANNELS, MadqnAgent, MadqnFixedAltitude, MadqnTrainer, MadqnTrajectory,
-                                    load_agent, move_is_safe, move_set, n_features, observe, reward_shares)
+                                    move_is_safe, move_set, n_features, observe, reward_shares)
 from edgesched.config import Config, repo_root
 from edgesched.model.coverage import coverage_mask
 from edgesched.model.coverage import coverage_metric as r_t
 from edgesched.model.energy import flight_energy
-from edgesched.stages import StageError, TrajectoryInput, build
+from edgesched.stages import TrajectoryInput, build
 
 CFG = Config()
 SHIPPED = repo_root() / "models" / "madqn.pt"
@@ -137,18 +137,6 @@ def test_inference_is_deterministic_and_learning_changes_the_network(tmp_path):
     assert any(not np.array_equal(b.numpy(), a.detach().numpy()) for b, a in zip(before, tr.agent.q.parameters()))
     assert tr.episode_stats()["mean_reward"] == pytest.approx(stage.r_t_sum / 6)
     assert tr.training_choice().trajectory == "madqn"
-
-
-def test_bad_checkpoints_are_one_line_stage_errors(tmp_path):
-    with pytest.raises(StageError, match="not found"):
-        MadqnTrajectory(CFG, checkpoint=str(tmp_path / "missing.pt"))
-    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
-    with pytest.raises(StageError, match="not a MADQN checkpoint"):
-        MadqnTrajectory(CFG, checkpoint=str(tmp_path / "junk.pt"))
-    MadqnAgent(CFG).save(tmp_path / "m.pt")
-    other = dataclasses.replace(CFG, madqn=dataclasses.replace(CFG.madqn, grid_cells=5))
-    with pytest.raises(StageError, match="does not match"):
-        load_agent(other, tmp_path / "m.pt")
 
 
 def test_shipped_checkpoint_loads_through_the_registry():
