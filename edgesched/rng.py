@@ -18,5 +18,10 @@ def slot_rng(seed: int, slot: int, purpose: str) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([int(seed) & 0xFFFFFFFF, int(slot), _stream_id(purpose)]))
 
 
+def episode_seed(seed: int, episode: int) -> int:
+    """Exploration seed of training episode ``episode`` of a run seeded ``seed``."""
+    return int(seed) * 100_003 + int(episode)
+
+
 def rng(seed: int, purpose: str) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([int(seed) & 0xFFFFFFFF, _stream_id(purpose)]))

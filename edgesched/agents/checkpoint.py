@@ -8,12 +8,14 @@ does not fit, so a daemon never starts with the wrong network.
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import io
 from pathlib import Path
 from typing import Any
 
 import torch
+from torch import nn
 
 from ..config import resolve_path
 from ..stages import StageError
@@ -57,3 +59,17 @@ def read(path: str | Path, kind: str, fmt: str, version: int, layout: dict, spec
     if problems:
         raise StageError(f"{p} does not match the configuration: " + "; ".join(problems))
     return p, ck
+
+
+def snapshot(modules: dict[str, nn.Module]) -> dict[str, Any]:
+    """Deep copies of the modules' weights, by name (training keeps the best validated ones)."""
+    return {k: copy.deepcopy(m.state_dict()) for k, m in modules.items()}
+
+
+def restore(modules: dict[str, nn.Module], snap: dict[str, Any]) -> None:
+    for k, m in modules.items():
+        m.load_state_dict(snap[k])
+
+
+def parameter_counts(modules: dict[str, nn.Module]) -> dict[str, int]:
+    return {k: sum(p.numel() for p in m.parameters()) for k, m in modules.items()}

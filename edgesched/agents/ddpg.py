@@ -41,6 +41,7 @@ from torch import nn
 from ..config import Config
 from ..model.channels import dbm_to_w, link_rates
 from ..model.queues import simulate
+from ..rng import episode_seed
 from ..rng import rng as named_rng
 from ..rng import slot_rng
 from ..resources.rb_mapping import mean_gain_db, priority_allocation
@@ -328,16 +329,19 @@ class DdpgTrainer:
         self.agent.enable_learning(seed)
 
     def learning_stage(self, episode: int) -> DdpgResources:
-        return DdpgResources(self.cfg, learn=True, seed=self.seed * 100_003 + episode, agent=self.agent)
+        return DdpgResources(self.cfg, learn=True, seed=episode_seed(self.seed, episode), agent=self.agent)
 
     def greedy_stage(self) -> DdpgResources:
         return DdpgResources(self.cfg, learn=False, agent=self.agent)
 
+    def _modules(self) -> dict[str, Any]:
+        return {"actor": self.agent.actor, "critic": self.agent.critic}
+
     def snapshot(self) -> dict[str, Any]:
-        return {"actor": copy.deepcopy(self.agent.actor.state_dict()), "critic": copy.deepcopy(self.agent.critic.state_dict())}
+        return ckpt.snapshot(self._modules())
 
     def restore(self, snap: dict[str, Any]) -> None:
-        self.agent.load_state(snap)
+        ckpt.restore(self._modules(), snap)
 
     def stats(self) -> dict[str, Any]:
         lc, la = self.agent.last_losses
@@ -346,8 +350,7 @@ class DdpgTrainer:
 
     def describe(self) -> dict[str, Any]:
         return {"layout": self.agent.layout, "network": self.agent.spec,
-                "parameters": {"actor": sum(p.numel() for p in self.agent.actor.parameters()),
-                               "critic": sum(p.numel() for p in self.agent.critic.parameters())}}
+                "parameters": ckpt.parameter_counts(self._modules())}
 
     def save(self, path: str | Path, info: dict[str, Any]) -> str:
         return self.agent.save(path, info)

@@ -36,6 +36,7 @@ from ..config import Config
 from ..model.energy import comm_energy, compute_energy, objective
 from ..model.queues import simulate
 from ..pipeline import StageChoice
+from ..rng import episode_seed
 from ..rng import rng as named_rng
 from ..stages import OffloadProblem, StageError
 from ..types import BS, G2A, LOCAL, UAV, V2I, OffloadSolution
@@ -385,17 +386,19 @@ class MaddpgTrainer:
                            resources=self.cfg.maddpg.train_resources, offload="maddpg", macro=macro or "none")
 
     def learning_stage(self, episode: int) -> MaddpgOffload:
-        return MaddpgOffload(self.cfg, agent=self.agent, learn=True, seed=self.seed * 100_003 + episode)
+        return MaddpgOffload(self.cfg, agent=self.agent, learn=True, seed=episode_seed(self.seed, episode))
 
     def greedy_stage(self) -> MaddpgOffload:
         return MaddpgOffload(self.cfg, agent=self.agent, learn=False)
 
+    def _modules(self) -> dict[str, Any]:
+        return {"actor": self.agent.actor, "critic": self.agent.critic}
+
     def snapshot(self) -> dict[str, Any]:
-        return {"actor": copy.deepcopy(self.agent.actor.state_dict()), "critic": copy.deepcopy(self.agent.critic.state_dict())}
+        return ckpt.snapshot(self._modules())
 
     def restore(self, snap: dict[str, Any]) -> None:
-        self.agent.actor.load_state_dict(snap["actor"])
-        self.agent.critic.load_state_dict(snap["critic"])
+        ckpt.restore(self._modules(), snap)
 
     def stats(self) -> dict[str, Any]:
         lc, la = self.agent.last_losses
@@ -404,8 +407,7 @@ class MaddpgTrainer:
     def describe(self) -> dict[str, Any]:
         return {"layout": self.agent.layout, "network": self.agent.spec,
                 "reward": "-(slot objective - omega2 E_flight) / tasks, FIFO-simulated",
-                "parameters": {"actor": sum(p.numel() for p in self.agent.actor.parameters()),
-                               "critic": sum(p.numel() for p in self.agent.critic.parameters())}}
+                "parameters": ckpt.parameter_counts(self._modules())}
 
     def save(self, path: str | Path, info: dict[str, Any]) -> str:
         return self.agent.save(path, info)

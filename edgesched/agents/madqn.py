@@ -51,6 +51,7 @@ from ..config import Config
 from ..model.coverage import coverage_mask, coverage_radius
 from ..model.energy import flight_energy
 from ..pipeline import StageChoice
+from ..rng import episode_seed
 from ..rng import rng as named_rng
 from ..rng import slot_rng
 from ..stages import StageError, TrajectoryInput
@@ -447,7 +448,7 @@ class MadqnTrainer:
         with the horizontal moves only, so the one network also serves ``madqn-fixed-alt``."""
         k = int(self.cfg.madqn.fixed_altitude_every)
         fixed = self.cfg.socp.fixed_altitude_m if k > 0 and episode % k == k - 1 else None
-        self._stage = MadqnTrajectory(self.cfg, agent=self.agent, learn=True, seed=self.seed * 100_003 + episode,
+        self._stage = MadqnTrajectory(self.cfg, agent=self.agent, learn=True, seed=episode_seed(self.seed, episode),
                                       fixed_altitude=fixed)
         return self._stage
 
@@ -460,10 +461,10 @@ class MadqnTrainer:
         return {"mean_reward": s.r_t_sum / max(1, s.slots)} if s is not None else {}
 
     def snapshot(self) -> dict[str, Any]:
-        return {"q": copy.deepcopy(self.agent.q.state_dict())}
+        return ckpt.snapshot({"q": self.agent.q})
 
     def restore(self, snap: dict[str, Any]) -> None:
-        self.agent.q.load_state_dict(snap["q"])
+        ckpt.restore({"q": self.agent.q}, snap)
 
     def stats(self) -> dict[str, Any]:
         return {"updates": self.agent.updates, "critic_loss": self.agent.last_loss, "epsilon": self.agent.epsilon(),
@@ -471,7 +472,7 @@ class MadqnTrainer:
 
     def describe(self) -> dict[str, Any]:
         return {"layout": self.agent.layout, "network": self.agent.spec, "reward": "per-UAV share of R_t",
-                "parameters": {"q": sum(p.numel() for p in self.agent.q.parameters())}}
+                "parameters": ckpt.parameter_counts({"q": self.agent.q})}
 
     def save(self, path: str | Path, info: dict[str, Any]) -> str:
         return self.agent.save(path, info)
