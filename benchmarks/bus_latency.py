@@ -31,9 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
-from edgesched.config import load, resolve_path
+from edgesched.apps.playback import Playback, PlaybackOptions
+from edgesched.core.config import load, resolve_path
 from edgesched.io.bus import BusOptions, free_tcp_port
-from edgesched.io.playback import Playback, PlaybackOptions
 from edgesched.io.trace import read_json_mcap
 
 EXE = str(Path(sys.executable).with_name("edgesched"))

@@ -25,8 +25,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from edgesched.config import config_hash, load  # noqa: E402
-from edgesched.evaluation import DEFAULT_METHODS, parse_methods, run_eval  # noqa: E402
+from edgesched.core.config import config_hash, load  # noqa: E402
+from edgesched.eval.methods import DEFAULT_METHODS, parse_methods  # noqa: E402
+from edgesched.eval.runner import run_eval  # noqa: E402
 
 
 def pct(x: list[float]) -> dict[str, float]:
@@ -35,11 +36,11 @@ def pct(x: list[float]) -> dict[str, float]:
 
 
 def stage_latency(cfg, slots: int) -> dict[str, dict[str, float]]:
+    from edgesched.core.contracts import StageChoice, build
+    from edgesched.core.types import SlotInput
     from edgesched.io.generate import generate_trace
     from edgesched.io.trace import iter_slots
-    from edgesched.pipeline import Pipeline, StageChoice
-    from edgesched.stages import build
-    from edgesched.types import SlotInput
+    from edgesched.pipeline import Pipeline
 
     out: dict[str, dict[str, float]] = {}
     with tempfile.TemporaryDirectory() as d:

@@ -25,14 +25,15 @@ import time
 from pathlib import Path
 from typing import Any
 
-from edgesched import stages
-from edgesched.config import Config, load
-from edgesched.llm.facts import slot_facts
-from edgesched.llm.make_examples import HEADER, build_examples
-from edgesched.llm.prompt import EXAMPLES_FILE, DATA_FILE, SYSTEM_FILE, PromptSet, format_examples, prompt_dir
-from edgesched.llm.stage import LlmMacro
-from edgesched.pipeline import Pipeline, StageChoice
-from edgesched.replay import run_replay
+from edgesched.apps.replay import run_replay
+from edgesched.core import contracts as stages
+from edgesched.core.config import Config, load
+from edgesched.core.contracts import StageChoice
+from edgesched.macro.facts import slot_facts
+from edgesched.macro.llm.make_examples import HEADER, build_examples
+from edgesched.macro.llm.prompt import DATA_FILE, EXAMPLES_FILE, SYSTEM_FILE, PromptSet, format_examples, prompt_dir
+from edgesched.macro.llm.stage import LlmMacro
+from edgesched.pipeline import Pipeline
 
 
 class Recorder:

@@ -19,7 +19,7 @@ from click.testing import CliRunner
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from edgesched.commands.profile_llm import profile_llm  # noqa: E402
+from edgesched.cli.profile_llm import profile_llm  # noqa: E402
 
 
 def main(argv: list[str]) -> int:

@@ -34,12 +34,13 @@ from pathlib import Path
 
 import numpy as np
 
-from edgesched.agents import ddpg_features as feat
-from edgesched.agents.ddpg import DdpgResources
-from edgesched.config import load, resolve_path
-from edgesched.pipeline import Pipeline, StageChoice
-from edgesched.replay import run_replay
-from edgesched.resources.rb_mapping import mean_gain_db, priority_allocation
+from edgesched.apps.replay import run_replay
+from edgesched.core.config import load, resolve_path
+from edgesched.core.contracts import StageChoice
+from edgesched.pipeline import Pipeline
+from edgesched.resources.ddpg import features as feat
+from edgesched.resources.ddpg.policy import DdpgResources
+from edgesched.resources.mapping import mean_gain_db, priority_allocation
 
 
 class UniformMap:
@@ -72,8 +73,8 @@ def per_slot(trace, cfg, choice, seed, slots, built=None):
 
 def stress_latency(cfg, agent, vehicles: int, n_slots: int, seed: int) -> dict:
     """ddpg resources latency on generated slots with ``vehicles`` vehicles (hover UAVs)."""
+    from edgesched.core.types import SlotInput, Tasks
     from edgesched.io.generate import generate_slots
-    from edgesched.types import SlotInput, Tasks
 
     stage = DdpgResources(cfg, agent=agent)
     choice = StageChoice(trajectory="hover", resources="ddpg", macro="none")
@@ -101,11 +102,10 @@ def main() -> int:
     traces = args.trace or ["traces/dense.mcap", "traces/sparse.mcap"]
     overrides = [f"resources.checkpoint={args.checkpoint}"] if args.checkpoint else []
     cfg = load(None, overrides)
-    stage_opts = {"macro": {"mode": "replay"}}
     ddpg = DdpgResources(cfg)            # fails cleanly here if the checkpoint is missing
     seeds = [int(x) for x in args.seeds.split(",") if x.strip()]
     out = {"seeds": seeds, "trajectory": args.trajectory, "macro": args.macro,
-           "checkpoint": str(resolve_path(cfg.resources.checkpoint)), "checkpoint_info": getattr(ddpg.agent, "info", {}),
+           "checkpoint": str(resolve_path(cfg.resources.checkpoint)), "checkpoint_info": ddpg.info,
            "python": platform.python_version(), "machine": platform.machine(), "cpus": os.cpu_count(),
            "loadavg_start": os.getloadavg(), "traces": {}}
     print(f"resources benchmark: trajectory {args.trajectory}, macro {args.macro}, channel seeds {seeds}, "
@@ -153,7 +153,7 @@ def main() -> int:
         rows["wall_s"] = time.perf_counter() - t0
         out["traces"][trace] = rows
     if args.stress_vehicles:
-        st = stress_latency(cfg, ddpg.agent, args.stress_vehicles, 30, seeds[0])
+        st = stress_latency(cfg, ddpg, args.stress_vehicles, 30, seeds[0])
         out["stress"] = st
         print(f"ddpg resources latency at {st['vehicles']} vehicles: p50 {st['p50']:.3f} ms, p99 {st['p99']:.3f} ms")
     verdict = all(v["ddpg_beats_static"] for v in out["traces"].values())

@@ -16,10 +16,10 @@ import sys
 import time
 from pathlib import Path
 
-from edgesched import stages
-from edgesched.config import load
-from edgesched.pipeline import StageChoice
-from edgesched.replay import run_replay
+from edgesched.apps.replay import run_replay
+from edgesched.core import contracts as stages
+from edgesched.core.config import load
+from edgesched.core.contracts import StageChoice
 
 ORDER = ["trajectory", "trajectory_stage", "links", "resources", "lp", "lp_stage", "macro", "macro_stage", "slot"]
 

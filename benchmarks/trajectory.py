@@ -33,11 +33,11 @@ import structlog
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from edgesched.config import Config, config_hash, load  # noqa: E402
-from edgesched.solvers.trajectory_eval import Scenario, run_policy, synthetic_scenario, trace_scenario  # noqa: E402
-from edgesched.solvers.trajectory_socp import (SocpFixedAltitude, SocpParams, SocpTrajectory,  # noqa: E402
-                                               pack_problem, sense_vehicles)
-from edgesched.trajectory import HoverTrajectory  # noqa: E402
+from edgesched.core.config import Config, config_hash, load  # noqa: E402
+from edgesched.eval.trajectory import Scenario, run_policy, synthetic_scenario, trace_scenario  # noqa: E402
+from edgesched.trajectory.hover import HoverTrajectory  # noqa: E402
+from edgesched.trajectory.socp.problem import SocpParams, pack_problem, sense_vehicles  # noqa: E402
+from edgesched.trajectory.socp.stage import SocpFixedAltitude, SocpTrajectory  # noqa: E402
 
 DENSE_ARGS = dict(n_vehicles=50, n_uavs=5, loads=[40.0, 45.0, 50.0], seed=1)
 
@@ -53,13 +53,13 @@ def lat(x: list[float]) -> dict[str, float]:
 def rebuild_latency(sc: Scenario, cfg: Config, n_slots: int) -> list[float]:
     """cvxpy with the problem rebuilt (new Parameters, new compile) for every solve, on the
     instances the fast path meets over the first ``n_slots`` slots."""
-    from edgesched.solvers.trajectory_cvxpy import CvxpyLocalSolver
+    from edgesched.trajectory.socp.cvxpy_ref import CvxpyLocalSolver
 
     params = SocpParams.from_config(cfg)
     pol = SocpTrajectory(cfg)
     pos = sc.uav_pos0.copy()
     out = []
-    from edgesched.stages import TrajectoryInput
+    from edgesched.core.contracts import TrajectoryInput
 
     for s in sc.slots[:n_slots]:
         res = pol.plan(TrajectoryInput(s.slot, sc.uav_ids, pos, s.vehicle_ids, s.vehicle_pos, s.size_mb))

@@ -19,9 +19,9 @@ import sys
 import time
 from pathlib import Path
 
-from edgesched.config import load
-from edgesched.pipeline import StageChoice
-from edgesched.replay import run_replay
+from edgesched.apps.replay import run_replay
+from edgesched.core.config import load
+from edgesched.core.contracts import StageChoice
 
 KEYS = ("success_rate", "objective", "mean_delay_s", "coverage_metric", "covered_vehicles", "double_covered",
         "trajectory_fallbacks")

@@ -15,31 +15,40 @@ from typing import Any, Callable
 
 import numpy as np
 
-from . import stages as st
-from .config import Config, config_hash
-from .model.channels import dbm_to_w, link_rates
-from .model.coverage import coverage_metric
-from .model.energy import flight_energy
-from .model.links import ShadowState, compute_links
-from .model.queues import simulate
-from .rng import slot_rng
-from .solvers.queue_estimate import QueueEstimator
-from .stages import MacroInput, MacroResult, OffloadProblem, ResourceInput, TrajectoryInput
-from .types import Allocation, Links, OffloadSolution, Outcome, SlotInput, TrajectoryResult
+from edgesched import records
+from edgesched.core.config import Config, config_hash
+from edgesched.core.contracts import (
+    MacroInput,
+    MacroResult,
+    OffloadProblem,
+    ResourceInput,
+    StageChoice,
+    TrajectoryInput,
+    build,
+)
+from edgesched.core.rng import slot_rng
+from edgesched.core.types import Allocation, Links, OffloadSolution, Outcome, SlotInput, TrajectoryResult
+from edgesched.macro.registry import POLICIES as MACRO
+from edgesched.model.channels import dbm_to_w, link_rates
+from edgesched.model.energy import flight_energy
+from edgesched.model.links import ShadowState, compute_links
+from edgesched.model.queues import simulate
+from edgesched.offload.queue_estimate import QueueEstimator
+from edgesched.offload.registry import POLICIES as OFFLOAD
+from edgesched.resources.registry import POLICIES as RESOURCES
+from edgesched.trajectory.registry import POLICIES as TRAJECTORY
+
+REGISTRIES: dict[str, dict[str, str]] = {"trajectory": TRAJECTORY, "resources": RESOURCES, "offload": OFFLOAD,
+                                         "macro": MACRO}
+DEFAULTS = {"trajectory": "socp", "resources": "ddpg", "offload": "lp", "macro": "llm"}
+
+
+def build_stage(kind: str, name: str, cfg: Config, **options: Any) -> Any:
+    """The stage ``name`` of ``kind`` ("trajectory", "resources", "offload", "macro")."""
+    return build(REGISTRIES[kind], kind, name, cfg, **options)
+
 
 POS_DECIMALS = 6      # commanded UAV positions are quantised so that they survive JSON exactly
-OUT_DECIMALS = 6      # floats in the assignments record
-
-
-@dataclass(frozen=True)
-class StageChoice:
-    trajectory: str = "hover"
-    resources: str = "static"
-    offload: str = "lp"
-    macro: str = "none"
-
-    def as_dict(self) -> dict[str, str]:
-        return {"trajectory": self.trajectory, "resources": self.resources, "offload": self.offload, "macro": self.macro}
 
 
 @dataclass(frozen=True)
@@ -80,10 +89,6 @@ class SlotResult:
     timings_ms: dict[str, float] = field(default_factory=dict)
 
 
-def _r(x: float) -> float:
-    return float(round(float(x), OUT_DECIMALS)) + 0.0   # + 0.0 turns -0.0 into 0.0
-
-
 class Pipeline:
     def __init__(self, cfg: Config, choice: StageChoice | None = None, seed: int = 0,
                  stage_options: dict[str, dict[str, Any]] | None = None,
@@ -94,10 +99,10 @@ class Pipeline:
         self.config_hash = config_hash(cfg)
         opts = stage_options or {}
         built = built or {}
-        self.trajectory = built.get("trajectory") or st.build("trajectory", self.choice.trajectory, cfg, **opts.get("trajectory", {}))
-        self.resources = built.get("resources") or st.build("resources", self.choice.resources, cfg, **opts.get("resources", {}))
-        self.offload = built.get("offload") or st.build("offload", self.choice.offload, cfg, **opts.get("offload", {}))
-        self.macro = built.get("macro") or st.build("macro", self.choice.macro, cfg, **opts.get("macro", {}))
+        self.trajectory = built.get("trajectory") or build_stage("trajectory", self.choice.trajectory, cfg, **opts.get("trajectory", {}))
+        self.resources = built.get("resources") or build_stage("resources", self.choice.resources, cfg, **opts.get("resources", {}))
+        self.offload = built.get("offload") or build_stage("offload", self.choice.offload, cfg, **opts.get("offload", {}))
+        self.macro = built.get("macro") or build_stage("macro", self.choice.macro, cfg, **opts.get("macro", {}))
         self.uav_ids: np.ndarray | None = None
         self.uav_pos: np.ndarray | None = None
         self.shadow = ShadowState()
@@ -197,8 +202,11 @@ class Pipeline:
         self.slots_run += 1
         timings["slot"] = (time.perf_counter() - t_slot) * 1e3
         timings["lp_solves"] = lp_ms  # type: ignore[assignment]
-        assignments = self._assignments(inp, traj, new_pos, links, final, macro, changed)
-        metrics = self._metrics(inp, traj, new_pos, links, final, without_macro, macro, e_flight, timings)
+        assignments = records.assignments(inp, traj, new_pos, links, final.alloc, final.solution, final.outcome,
+                                          macro, self.macro.name, final.label, changed, self.uav_ids,
+                                          self.config_hash, self.choice.as_dict())
+        metrics = records.metrics(inp, traj, new_pos, links, final.outcome, final.label, without_macro.outcome.objective,
+                                  macro, e_flight, timings, self.cfg)
         return SlotResult(inp.slot, inp.t, assignments, metrics, new_pos, traj, links, drl, final, macro, timings)
 
     def flush_feedback(self) -> None:
@@ -206,87 +214,3 @@ class Pipeline:
         if self.on_feedback is not None and self._pending_feedback is not None:
             self.on_feedback(self._pending_feedback)
         self._pending_feedback = None
-
-    # ------------------------------------------------------------------ records
-    def _assignments(self, inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Links,
-                     final: Candidate, macro: MacroResult, changed: bool) -> dict[str, Any]:
-        alloc, sol, out = final.alloc, final.solution, final.outcome
-        owner = alloc.rb_link
-        vehicles = []
-        for m, vid in enumerate(inp.vehicles.ids.tolist()):
-            u = int(links.assoc[m])
-            vehicles.append({
-                "id": int(vid),
-                "size_mb": _r(inp.tasks.size_mb[m]),
-                "uav": int(self.uav_ids[u]) if u >= 0 else None,
-                "rbs_v2i": np.flatnonzero(owner == 2 * m).tolist(),
-                "rbs_g2a": np.flatnonzero(owner == 2 * m + 1).tolist(),
-                "power_dbm_v2i": _r(alloc.power_dbm[m, 0]),
-                "power_dbm_g2a": _r(alloc.power_dbm[m, 1]),
-                "gamma_local": _r(sol.gamma[m, 0]),
-                "gamma_uav": _r(sol.gamma[m, 1]),
-                "gamma_bs": _r(sol.gamma[m, 2]),
-                "t_pred_s": _r(sol.t_pred[m]),
-                "t_sim_s": _r(min(out.t_total[m], 1e9)),
-                "success": bool(out.success[m]) if out.active[m] else None,
-            })
-        fallback_set = set(traj.info.get("fallback_uavs", []))
-        uavs = []
-        for u, uid in enumerate(self.uav_ids.tolist()):
-            covered = traj.covered[u] if u < len(traj.covered) else np.array([], int)
-            uavs.append({
-                "slot": int(inp.slot), "t": _r(inp.t), "id": int(uid),
-                "x": float(pos[u, 0]), "y": float(pos[u, 1]), "z": float(pos[u, 2]),
-                "covered": sorted(int(inp.vehicles.ids[j]) for j in covered),
-                "fallback": u in fallback_set,
-            })
-        macro_rec = {
-            "policy": self.macro.name,
-            "kept": final.label.startswith("macro"),
-            "changed": bool(changed),
-            "actions": macro.actions,
-            "rejected": macro.rejected,
-            "rationale": macro.rationale,
-            "info": macro.info,
-        }
-        return {"slot": int(inp.slot), "t": _r(inp.t), "config_hash": self.config_hash,
-                "stages": self.choice.as_dict(), "vehicles": vehicles, "uavs": uavs, "macro": macro_rec}
-
-    def _metrics(self, inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Links, final: Candidate,
-                 without_macro: Candidate, macro: MacroResult, e_flight: float, timings: dict[str, Any]) -> dict[str, Any]:
-        out = final.outcome
-        act = out.active
-        n_act = int(act.sum())
-        lat = {k: float(v) for k, v in timings.items() if k != "lp_solves"}
-        lat.update({f"macro_{k}": float(v) for k, v in macro.timings_ms.items()})
-        return {
-            "slot": int(inp.slot),
-            "tasks": n_act,
-            "successes": int(out.success.sum()),
-            "success_rate": float(out.success.sum() / n_act) if n_act else 1.0,
-            "mean_delay_s": float(out.t_total[act].mean()) if n_act else 0.0,
-            "normalized_delay": float(out.normalized_delay),
-            "objective": float(out.objective),
-            "objective_without_macro": float(without_macro.outcome.objective),
-            "energy_j": {"flight": e_flight, "compute": out.e_compute, "comm": out.e_comm},
-            "coverage_metric": coverage_metric(links.alpha, pos[:, 2], e_flight, self.cfg),
-            "covered_vehicles": int(links.alpha.any(axis=0).sum()) if links.alpha.size else 0,
-            "double_covered": int((links.alpha.sum(axis=0) > 1).sum()) if links.alpha.size else 0,
-            "trajectory_fallbacks": int(traj.fallbacks),
-            "trajectory_solve_ms": [float(x) for x in traj.solve_ms],
-            "lp_solve_ms": [float(x) for x in timings.get("lp_solves", [])],
-            "final": final.label,
-            "macro_called": bool(macro.info.get("called", False)),
-            "macro_kept": final.label.startswith("macro"),
-            "checker": {"accepted": len(macro.actions), "rejected": len(macro.rejected),
-                        "by_reason": _count_reasons(macro.rejected)},
-            "latency_ms": lat,
-        }
-
-
-def _count_reasons(rejected: list[dict]) -> dict[str, int]:
-    out: dict[str, int] = {}
-    for r in rejected:
-        key = str(r.get("reason", "unknown")).split(":")[0]
-        out[key] = out.get(key, 0) + 1
-    return dict(sorted(out.items()))

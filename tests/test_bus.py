@@ -10,9 +10,21 @@ import time
 import pytest
 import zenoh
 
-from edgesched.config import Config
-from edgesched.io.bus import (BusError, BusOptions, Keys, Publishers, bound_sockets, check_encoding, decode_sample,
-                              free_tcp_port, is_loopback, open_session, topic_for_key, zenoh_config)
+from edgesched.core.config import Config
+from edgesched.io.bus import (
+    BusError,
+    BusOptions,
+    Keys,
+    Publishers,
+    bound_sockets,
+    check_encoding,
+    decode_sample,
+    free_tcp_port,
+    is_loopback,
+    open_session,
+    topic_for_key,
+    zenoh_config,
+)
 from edgesched.io.schemas import InputError, dumps
 
 BUS = Config().bus

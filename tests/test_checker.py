@@ -9,11 +9,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from edgesched.config import Config
-from edgesched.llm.checker import REASONS, check, check_actions, check_allocation
-from edgesched.llm.synthetic import synthetic_input
-from edgesched.stages import MacroInput
-from edgesched.types import Allocation, Links, OffloadSolution, Outcome
+from edgesched.core.config import Config
+from edgesched.core.contracts import MacroInput
+from edgesched.core.types import Allocation, Links, OffloadSolution, Outcome
+from edgesched.macro.checker import REASONS, check, check_actions, check_allocation
+from edgesched.macro.llm.synthetic import synthetic_input
 
 CFG = Config()
 P_MIN, P_MAX = CFG.channel.p_min_dbm, CFG.channel.p_max_dbm

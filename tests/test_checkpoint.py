@@ -5,19 +5,24 @@ import dataclasses
 
 import pytest
 
-from edgesched.agents import ddpg, maddpg, madqn
-from edgesched.config import Config
-from edgesched.stages import StageError
+from edgesched.core.config import Config
+from edgesched.core.contracts import StageError
+from edgesched.offload.maddpg import learner as maddpg_learner
+from edgesched.offload.maddpg import policy as maddpg
+from edgesched.resources.ddpg import learner as ddpg_learner
+from edgesched.resources.ddpg import policy as ddpg
+from edgesched.trajectory.madqn import learner as madqn_learner
+from edgesched.trajectory.madqn import policy as madqn
 
 CFG = Config()
 
 # (kind, agent class, loader, a config change the checkpoint does not fit)
 AGENTS = [
-    ("DDPG", ddpg.DdpgAgent, ddpg.load_agent,
+    ("DDPG", ddpg_learner.Ddpg, ddpg.load_actor,
      lambda c: dataclasses.replace(c, resources=dataclasses.replace(c.resources, hidden=32))),
-    ("MADDPG", maddpg.MaddpgAgent, maddpg.load_agent,
+    ("MADDPG", maddpg_learner.Maddpg, maddpg.load_actor,
      lambda c: dataclasses.replace(c, maddpg=dataclasses.replace(c.maddpg, hidden=32))),
-    ("MADQN", madqn.MadqnAgent, madqn.load_agent,
+    ("MADQN", madqn_learner.Madqn, madqn.load_qnet,
      lambda c: dataclasses.replace(c, madqn=dataclasses.replace(c.madqn, grid_cells=5))),
 ]
 

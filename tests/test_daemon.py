@@ -9,8 +9,8 @@ import uuid
 import numpy as np
 import pytest
 
-from edgesched.config import load
-from edgesched.daemon import SlotAssembler, sd_notify, watchdog_interval_s
+from edgesched.apps.daemon import SlotAssembler, sd_notify, watchdog_interval_s
+from edgesched.core.config import load
 from edgesched.io.schemas import check
 
 CFG = load(None, ["bus.slot_deadline_ms=500"])

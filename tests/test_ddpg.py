@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 import torch
 
-from edgesched import stages
-from edgesched.agents import ddpg_features as feat
-from edgesched.agents.ddpg import DdpgAgent, DdpgResources, load_agent
-from edgesched.agents.ddpg_nets import FrozenActor
-from edgesched.config import Config, load, resolve_path
+from edgesched.core.config import Config, load, resolve_path
+from edgesched.core.contracts import MacroInput, MacroResult, ResourceInput, StageChoice, StageError
+from edgesched.core.types import Allocation, SlotInput
 from edgesched.io.generate import generate_slots
-from edgesched.pipeline import Pipeline, StageChoice
-from edgesched.stages import MacroInput, MacroResult, ResourceInput, StageError
-from edgesched.types import Allocation, SlotInput
+from edgesched.pipeline import Pipeline, build_stage
+from edgesched.resources.ddpg import features as feat
+from edgesched.resources.ddpg.learner import Ddpg, LearningDdpgResources
+from edgesched.resources.ddpg.networks import FrozenActor
+from edgesched.resources.ddpg.policy import DdpgResources, act, load_actor
 
 CFG = Config()
 
@@ -54,7 +54,7 @@ def learning_pipeline(seed=5, batch=4):
     # an untrained agent at low power (P_norm ≈ 0.2), so that the macro stage's P_max helps
     cfg = dataclasses.replace(CFG, resources=dataclasses.replace(CFG.resources, batch_size=batch, buffer_size=64,
                                                                  init_p_norm=0.2))
-    stage = DdpgResources(cfg, learn=True, seed=seed, agent=DdpgAgent(cfg, seed))
+    stage = LearningDdpgResources(cfg, seed=seed, algo=Ddpg(cfg, seed))
     macro = MoveRbsMacro(cfg)
     pipe = Pipeline(cfg, StageChoice(trajectory="hover", resources="ddpg", macro="none"), seed=seed,
                     built={"resources": stage, "macro": macro})
@@ -65,32 +65,33 @@ def test_stored_reward_is_the_drl_own_objective_under_macro_intervention():
     cfg, stage, macro, pipe = learning_pipeline()
     results = [pipe.run_slot(s) for s in slots(8)]
     pipe.flush_feedback()
-    buf = stage.agent.buffer
+    buf = stage.algo.buffer
+    d = buf.data
     assert len(buf) == len(results)                       # every slot's transition, the last one terminal
     assert macro.calls == len(results)
     kept = 0
     for res in results:
-        i = int(np.flatnonzero(buf.slot[: len(buf)] == res.slot)[0])
+        i = int(np.flatnonzero(d["slot"][: len(buf)] == res.slot)[0])
         psi_drl = res.drl.outcome.objective
-        assert buf.r[i] == pytest.approx(-psi_drl, abs=0, rel=1e-15)      # r = −Ψ_drl exactly
+        assert d["r"][i] == pytest.approx(-psi_drl, abs=0, rel=1e-15)      # r = −Ψ_drl exactly
         # its per-vehicle decomposition (what the critic regresses on) adds up to the same Ψ_drl
         e_flight = cfg.weights.omega2 * res.drl.problem.e_flight
-        assert float(buf.cost[i].astype(float).sum()) + e_flight == pytest.approx(psi_drl, rel=1e-5)
+        assert float(d["cost"][i].astype(float).sum()) + e_flight == pytest.approx(psi_drl, rel=1e-5)
         # the stored action is the DRL's own (its power), not the macro stage's P_max
-        p_stored = feat.power_dbm(buf.a[i, : len(res.drl.alloc.power_dbm), 0].astype(float), cfg)
+        p_stored = feat.power_dbm(d["a"][i, : len(res.drl.alloc.power_dbm), 0].astype(float), cfg)
         assert np.allclose(p_stored, res.drl.alloc.power_dbm, atol=1e-4)
         if res.final.label.startswith("macro"):
             kept += 1
             assert not np.array_equal(res.final.alloc.power_dbm, res.drl.alloc.power_dbm)
             assert res.final.outcome.objective < psi_drl - 1e-9      # the intervention helped …
-            assert buf.r[i] != pytest.approx(-res.final.outcome.objective)  # … and is not what is learned
+            assert d["r"][i] != pytest.approx(-res.final.outcome.objective)  # … and is not what is learned
     assert kept >= 1
     # s_{t+1} of slot t is the state the agent saw at slot t + 1; the last transition is terminal
     for t in range(len(results) - 1):
-        i, j = (int(np.flatnonzero(buf.slot[: len(buf)] == s)[0]) for s in (t, t + 1))
-        assert np.array_equal(buf.x2[i], buf.x[j]) and buf.done[i] == 0
-    assert buf.done[int(np.flatnonzero(buf.slot[: len(buf)] == len(results) - 1)[0])] == 1
-    assert stage.agent.updates > 0                        # batch 4: updates ran during the slots
+        i, j = (int(np.flatnonzero(d["slot"][: len(buf)] == s)[0]) for s in (t, t + 1))
+        assert np.array_equal(d["x2"][i], d["x"][j]) and d["done"][i] == 0
+    assert d["done"][int(np.flatnonzero(d["slot"][: len(buf)] == len(results) - 1)[0])] == 1
+    assert stage.algo.updates > 0                        # batch 4: updates ran during the slots
 
 
 def test_online_learning_changes_weights_and_is_seeded():
@@ -99,10 +100,10 @@ def test_online_learning_changes_weights_and_is_seeded():
         for s in slots(7):
             pipe.run_slot(s)
         pipe.flush_feedback()
-        return torch.cat([p.detach().flatten() for p in stage.agent.actor.parameters()])
+        return torch.cat([p.detach().flatten() for p in stage.actor.parameters()])
 
     a, b, c = run(5), run(5), run(6)
-    fresh = torch.cat([p.detach().flatten() for p in DdpgAgent(CFG, 5).actor.parameters()])
+    fresh = torch.cat([p.detach().flatten() for p in Ddpg(CFG, 5).actor.parameters()])
     assert torch.equal(a, b)
     assert not torch.equal(a, fresh)
     assert not torch.equal(a, c)
@@ -115,18 +116,17 @@ def resource_input(slot: SlotInput, cfg=CFG):
 
 
 def test_inference_is_a_pure_function():
-    stage = DdpgResources(CFG, agent=DdpgAgent(CFG, 11))
+    stage = DdpgResources(CFG, actor=Ddpg(CFG, 11).actor)
     inp = resource_input(slots(1, vehicles=50, uavs=5, load_mb=40.0)[0])
-    before = [p.detach().clone() for p in stage.agent.actor.parameters()]
+    before = [p.detach().clone() for p in stage.actor.parameters()]
     np_state, torch_state = np.random.get_state()[1].copy(), torch.get_rng_state().clone()
     a1, a2 = stage.allocate(inp), stage.allocate(inp)
     assert np.array_equal(a1.rb_link, a2.rb_link) and np.array_equal(a1.power_dbm, a2.power_dbm)
     assert np.array_equal(np.random.get_state()[1], np_state) and torch.equal(torch.get_rng_state(), torch_state)
-    assert all(torch.equal(p, q) for p, q in zip(before, stage.agent.actor.parameters()))
-    assert stage.agent.buffer is None and not stage._pending
-    stage.observe(None)                                   # learn off: feedback is ignored
+    assert all(torch.equal(p, q) for p, q in zip(before, stage.actor.parameters()))
+    assert not hasattr(stage, "observe")                  # inference only: no feedback hook
     # a second stage from the same weights gives the same allocation
-    other = DdpgResources(CFG, agent=stage.agent)
+    other = DdpgResources(CFG, actor=stage.actor)
     a3 = other.allocate(inp)
     assert np.array_equal(a1.rb_link, a3.rb_link)
 
@@ -134,19 +134,20 @@ def test_inference_is_a_pure_function():
 @pytest.mark.parametrize("towers", [1, 2])
 def test_frozen_inference_matches_the_actor(towers):
     cfg = dataclasses.replace(CFG, resources=dataclasses.replace(CFG.resources, actor_towers=towers))
-    agent = DdpgAgent(cfg, 4)
+    actor = Ddpg(cfg, 4).actor
     with torch.no_grad():                                 # move off the near-constant initial policy
         g = torch.Generator().manual_seed(0)
-        for p in agent.actor.parameters():
+        for p in actor.parameters():
             p.add_(0.5 * torch.randn(p.shape, generator=g))
     x = np.random.default_rng(0).normal(size=(300, feat.N_FEATURES)).astype(np.float32)
-    a_torch, a_np = agent.act(x), agent.act(x, FrozenActor(agent.actor))
+    eps = cfg.resources.action_eps
+    a_torch, a_np = act(actor, x, eps), act(FrozenActor(actor), x, eps)
     assert a_torch.std() > 0.05
     assert np.abs(a_torch - a_np).max() < 1e-5
 
 
 def test_runs_at_500_vehicles():
-    stage = DdpgResources(CFG, agent=DdpgAgent(CFG, 2))
+    stage = DdpgResources(CFG, actor=Ddpg(CFG, 2).actor)
     inp = resource_input(slots(1, vehicles=500, uavs=5, load_mb=400.0)[0])
     alloc = stage.allocate(inp)
     owners = alloc.rb_link[alloc.rb_link >= 0]
@@ -156,42 +157,43 @@ def test_runs_at_500_vehicles():
 
 # ------------------------------------------------------------------ checkpoints
 def test_checkpoint_roundtrip_and_mismatches(tmp_path):
-    agent = DdpgAgent(CFG, 3)
+    algo = Ddpg(CFG, 3)
     path = tmp_path / "ck.pt"
-    agent.save(path, {"note": "test"})
-    back = load_agent(CFG, path)
-    for p, q in zip(agent.actor.parameters(), back.actor.parameters()):
+    algo.save(path, {"note": "test"})
+    back, info = load_actor(CFG, path)
+    assert info == {"note": "test"}
+    for p, q in zip(algo.actor.parameters(), back.parameters()):
         assert torch.equal(p, q)
     inp = resource_input(slots(1)[0])
-    assert np.array_equal(DdpgResources(CFG, agent=agent).allocate(inp).rb_link,
+    assert np.array_equal(DdpgResources(CFG, actor=algo.actor).allocate(inp).rb_link,
                           DdpgResources(CFG, checkpoint=str(path)).allocate(inp).rb_link)
 
     with pytest.raises(StageError, match=r"ck\.pt.*layout\.q_ref_db: checkpoint 30\.0 != config 25\.0"):
-        load_agent(load(None, ["resources.q_ref_db=25.0"]), path)
+        load_actor(load(None, ["resources.q_ref_db=25.0"]), path)
     with pytest.raises(StageError, match=r"ck\.pt.*network\.hidden: checkpoint 64 != config 32"):
-        load_agent(load(None, ["resources.hidden=32"]), path)
+        load_actor(load(None, ["resources.hidden=32"]), path)
     with pytest.raises(StageError, match=r"layout\.p_max_dbm"):
-        load_agent(load(None, ["channel.p_max_dbm=20.0"]), path)
+        load_actor(load(None, ["channel.p_max_dbm=20.0"]), path)
 
     junk = tmp_path / "junk.pt"
     junk.write_bytes(b"this is not a checkpoint\n" * 10)
     with pytest.raises(StageError, match=r"junk\.pt is not a DDPG checkpoint"):
-        load_agent(CFG, junk)
+        load_actor(CFG, junk)
     other = tmp_path / "other.pt"
     torch.save({"weights": torch.zeros(3)}, other)
     with pytest.raises(StageError, match=r"other\.pt is not a DDPG checkpoint \(format tag"):
-        load_agent(CFG, other)
+        load_actor(CFG, other)
     with pytest.raises(StageError, match=r"missing\.pt not found"):
-        load_agent(CFG, tmp_path / "missing.pt")
+        load_actor(CFG, tmp_path / "missing.pt")
     # through the stage registry, as replay/serve build it
     with pytest.raises(StageError, match=r"junk\.pt is not a DDPG checkpoint"):
-        stages.build("resources", "ddpg", load(None, [f"resources.checkpoint={junk}"]), learn=False, seed=0)
+        build_stage("resources", "ddpg", load(None, [f"resources.checkpoint={junk}"]))
 
 
 def test_shipped_checkpoint_loads_with_the_default_config():
     path = resolve_path(CFG.resources.checkpoint)
     assert path.is_file(), f"{path} is missing: `edgesched train` writes it"
     assert path.stat().st_size < 5 * 1024 * 1024
-    stage = stages.build("resources", "ddpg", CFG, learn=False, seed=0)
+    stage = build_stage("resources", "ddpg", CFG)
     alloc = stage.allocate(resource_input(slots(1, vehicles=50, uavs=5, load_mb=40.0)[0]))
     assert (alloc.rb_link >= 0).sum() == CFG.channel.n_rb

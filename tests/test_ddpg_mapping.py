@@ -1,15 +1,25 @@
 """DDPG action → RB mapping (eq. 7): quotas from priorities, greedy RB indices, invariants."""
 
 import numpy as np
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from edgesched.agents import ddpg_features as feat
-from edgesched.config import Config
+from edgesched.core.config import Config
+from edgesched.core.types import Links
 from edgesched.model.links import NO_LINK_DB
-from edgesched.resources.rb_mapping import (assign_rbs, assign_rbs_fast, compute_share, link_quota, link_split,
-                                            links_in_use, mean_gain_db, priority_allocation, priority_quota,
-                                            spectral_split)
-from edgesched.types import Links
+from edgesched.resources.ddpg import features as feat
+from edgesched.resources.mapping import (
+    assign_rbs,
+    assign_rbs_fast,
+    compute_share,
+    link_quota,
+    link_split,
+    links_in_use,
+    mean_gain_db,
+    priority_allocation,
+    priority_quota,
+    spectral_split,
+)
 
 CFG = Config()
 N_RB = CFG.channel.n_rb

@@ -6,12 +6,12 @@ import pytest
 import torch
 from click.testing import CliRunner
 
-from edgesched.agents.ddpg import load_agent
-from edgesched.agents.train import train
+from edgesched.apps.train import train
 from edgesched.cli import main
-from edgesched.config import load
+from edgesched.core.config import load
+from edgesched.core.contracts import StageError
 from edgesched.io.generate import generate_trace
-from edgesched.stages import StageError
+from edgesched.resources.ddpg.policy import load_actor
 
 SMALL = ["resources.batch_size=8", "resources.buffer_size=100", "resources.hidden=16"]
 
@@ -40,8 +40,8 @@ def test_tiny_training_is_deterministic_and_writes_outputs(tiny_trace, tmp_path)
     assert meta["traces"][0]["scenario"]["seed"] == "100"
     assert meta["curve"][1]["updates"] > 0
     assert (tmp_path / "a" / "ddpg_actor.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    agent = load_agent(cfg, a)                                 # loads back with the training config
-    assert agent.info["seed"] == 9
+    _, info = load_actor(cfg, a)                               # loads back with the training config
+    assert info["seed"] == 9
 
     other = train("ddpg", cfg, [tiny_trace], episodes=2, seed=10, out=tmp_path / "c" / "x.pt", trajectory="hover")
     assert other["checkpoint_sha256"] != metas[0]["checkpoint_sha256"]
@@ -52,7 +52,7 @@ def test_training_with_discount_uses_target_networks(tiny_trace, tmp_path, targe
     cfg = load(None, SMALL + ["resources.gamma=0.5", f"resources.critic_target={target}"])
     meta = train("ddpg", cfg, [tiny_trace], episodes=2, seed=1, out=tmp_path / "g.pt", trajectory="hover")
     assert meta["curve"][-1]["updates"] > 0
-    assert all(torch.isfinite(p).all() for p in load_agent(cfg, tmp_path / "g.pt").actor.parameters())
+    assert all(torch.isfinite(p).all() for p in load_actor(cfg, tmp_path / "g.pt")[0].parameters())
 
 
 def test_training_with_validation_keeps_the_best_weights(tiny_trace, tmp_path):

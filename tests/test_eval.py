@@ -7,10 +7,11 @@ import pytest
 from click.testing import CliRunner
 
 from edgesched.cli import main
-from edgesched.config import Config, load
-from edgesched.evaluation import (CSV_COLUMNS, METHODS, EvalError, eval_seeds, paper_checks, parse_loads,
-                                  parse_methods)
-from edgesched.pipeline import StageChoice
+from edgesched.core.config import Config, load
+from edgesched.core.contracts import StageChoice
+from edgesched.eval.checks import paper_checks
+from edgesched.eval.methods import METHODS, EvalError, eval_seeds, parse_loads, parse_methods
+from edgesched.eval.results import CSV_COLUMNS
 
 FIGURES = ("delay_vs_load.png", "energy_vs_load.png", "success_vs_load.png", "objective_vs_load.png",
            "coverage_rt.png", "alloc_omega2_0.001.png", "alloc_omega2_0.02.png")

@@ -6,12 +6,13 @@ import json
 import numpy as np
 import pytest
 
-from edgesched.config import Config
-from edgesched.llm.checker import check, check_allocation
-from edgesched.llm.facts import slot_facts
-from edgesched.llm.heuristic import HeuristicMacro, heuristic_actions
-from edgesched.llm.synthetic import synthetic_input
-from edgesched.stages import MacroInput, build
+from edgesched.core.config import Config
+from edgesched.core.contracts import MacroInput
+from edgesched.macro.checker import check, check_allocation
+from edgesched.macro.facts import slot_facts
+from edgesched.macro.heuristic import HeuristicMacro, heuristic_actions
+from edgesched.macro.llm.synthetic import synthetic_input
+from edgesched.pipeline import build_stage as build
 
 CFG = Config()
 
@@ -65,9 +66,9 @@ def test_no_failed_task_means_no_change():
 
 
 def test_heuristic_in_the_pipeline_end_to_end(tmp_path):
+    from edgesched.apps.replay import run_replay
+    from edgesched.core.contracts import StageChoice
     from edgesched.io.trace import read_json_mcap
-    from edgesched.pipeline import StageChoice
-    from edgesched.replay import run_replay
 
     choice = StageChoice(trajectory="hover", resources="static", macro="heuristic")
     seen = []

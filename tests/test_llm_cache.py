@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from edgesched.llm import cache as kv
+from edgesched.macro.llm import cache as kv
 
 
 def test_model_key_depends_on_size_head_and_tail(tmp_path):

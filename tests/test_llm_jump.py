@@ -9,9 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from edgesched.config import Config
-from edgesched.llm.actions import POWER_FIELDS, TRANSFER_FIELDS, grammar_from_schema, reply_schema
-from edgesched.llm.jump import Automaton, Desync, Unsupported, forced_text
+from edgesched.core.config import Config
+from edgesched.macro.actions import POWER_FIELDS, TRANSFER_FIELDS, grammar_from_schema, reply_schema
+from edgesched.macro.llm.jump import Automaton, Desync, Unsupported, forced_text
 
 CFG = Config()
 NARROW = reply_schema(CFG, src_ids=[3, 5, 12], dst_ids=[7])

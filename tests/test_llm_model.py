@@ -12,16 +12,17 @@ import jsonschema
 import numpy as np
 import pytest
 
-from edgesched.config import Config
-from edgesched.llm.actions import grammar_from_schema, reply_schema
-from edgesched.llm.checker import check_allocation
-from edgesched.llm.engine import EngineParams, LlamaEngine, bundled_model_path
-from edgesched.llm.facts import slot_facts
-from edgesched.llm.heuristic import HeuristicMacro
-from edgesched.llm.jump import Automaton
-from edgesched.llm.stage import LlmMacro
-from edgesched.llm.synthetic import synthetic_input
-from edgesched.stages import MacroInput, build
+from edgesched.core.config import Config
+from edgesched.core.contracts import MacroInput
+from edgesched.macro.actions import grammar_from_schema, reply_schema
+from edgesched.macro.checker import check_allocation
+from edgesched.macro.facts import slot_facts
+from edgesched.macro.heuristic import HeuristicMacro
+from edgesched.macro.llm.engine import EngineParams, LlamaEngine, bundled_model_path
+from edgesched.macro.llm.jump import Automaton
+from edgesched.macro.llm.stage import LlmMacro
+from edgesched.macro.llm.synthetic import synthetic_input
+from edgesched.pipeline import build_stage as build
 
 CFG = Config()
 
@@ -306,7 +307,7 @@ def test_profile_llm_command_writes_rows_with_the_interface_keys(tmp_path):
     from click.testing import CliRunner
 
     from edgesched.cli import main
-    from edgesched.llm.profile import ROW_KEYS
+    from edgesched.macro.llm.profile import ROW_KEYS
 
     out = tmp_path / "p.json"
     res = CliRunner().invoke(main, ["profile-llm", "--prefix-tokens", "48,96", "--dynamic-tokens", "20",

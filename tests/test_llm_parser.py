@@ -8,9 +8,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from edgesched.config import Config
-from edgesched.llm.actions import dump_reply, grammar_from_schema, parse_partial, reply_schema
-from edgesched.llm.stage import interpret_reply
+from edgesched.core.config import Config
+from edgesched.macro.actions import dump_reply, grammar_from_schema, parse_partial, reply_schema
+from edgesched.macro.llm.stage import interpret_reply
 
 ws = st.sampled_from(["", " ", "\n", "  \n\t"])
 transfer = st.fixed_dictionaries({

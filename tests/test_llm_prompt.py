@@ -6,12 +6,20 @@ import json
 
 import pytest
 
-from edgesched.config import Config, from_dict
-from edgesched.llm.facts import slot_facts, failed_mask, surplus_mask
-from edgesched.llm.make_examples import HEADER, build_examples
-from edgesched.llm.prompt import (CHATML, ChatRenderer, PromptError, PromptSet, StaticPrefix, format_examples,
-                                  parse_examples, prompt_dir)
-from edgesched.llm.synthetic import synthetic_input
+from edgesched.core.config import Config, from_dict
+from edgesched.macro.facts import failed_mask, slot_facts, surplus_mask
+from edgesched.macro.llm.make_examples import HEADER, build_examples
+from edgesched.macro.llm.prompt import (
+    CHATML,
+    ChatRenderer,
+    PromptError,
+    PromptSet,
+    StaticPrefix,
+    format_examples,
+    parse_examples,
+    prompt_dir,
+)
+from edgesched.macro.llm.synthetic import synthetic_input
 
 CFG = Config()
 

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from edgesched.config import Config
+from edgesched.core.config import Config
+from edgesched.core.contracts import OffloadProblem
 from edgesched.model.energy import compute_energy_per_bit
-from edgesched.solvers.lp_offload import LpOffload, build_lp
-from edgesched.solvers.queue_estimate import QueueEstimator
-from edgesched.stages import OffloadProblem
 from edgesched.model.queues import simulate
+from edgesched.offload.lp import LpOffload, build_lp
+from edgesched.offload.queue_estimate import QueueEstimator
 
 CFG = Config()
 
@@ -191,7 +191,7 @@ def _one_vehicle(q_bs: float):
 def test_paper_queue_term_bounds_t_even_when_the_branch_is_unused():
     # A BS queue estimate of 5 s, local alone takes 2 s.  Paper form: T ≥ Q̂ whatever γ^I is,
     # so T = 5 s.  Envelope: T ≥ γ^I (D/R + Dc/f + Q̂), the LP balances it against local.
-    from edgesched.config import load
+    from edgesched.core.config import load
     prob, q = _one_vehicle(5.0)
     paper = LpOffload(CFG).solve(prob, q)
     env = LpOffload(load(None, ["lp.queue_term=envelope"])).solve(prob, q)

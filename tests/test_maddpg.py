@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 import torch
 
-from edgesched.agents.maddpg import (N_FEATURES, Critic, MaddpgAgent, MaddpgOffload, MaddpgTrainer, drop_slivers,
-                                     observe, predict)
-from edgesched.config import Config, repo_root
+from edgesched.core.config import Config, repo_root
+from edgesched.core.contracts import OffloadProblem
 from edgesched.model.queues import simulate
-from edgesched.stages import OffloadProblem, build
+from edgesched.offload.maddpg.learner import Critic, Maddpg, MaddpgLearner
+from edgesched.offload.maddpg.policy import N_FEATURES, MaddpgOffload, drop_slivers, observe, predict
+from edgesched.pipeline import build_stage as build
 
 CFG = Config()
 SHIPPED = repo_root() / "models" / "maddpg.pt"
@@ -31,7 +32,7 @@ def problem(m, gen, n_uavs=5, no_v2i=()):
 def test_ratios_are_valid_for_any_vehicle_count(m):
     gen = np.random.default_rng(m)
     prob = problem(m, gen, no_v2i=[0])
-    stage = MaddpgOffload(CFG, agent=MaddpgAgent(CFG, seed=1))
+    stage = MaddpgOffload(CFG, actor=Maddpg(CFG, seed=1).actor)
     sol = stage.solve(prob, np.zeros((m, 2)))
     g = sol.gamma
     assert g.shape == (m, 3) and np.all(g >= 0) and np.allclose(g.sum(axis=1), 1.0)
@@ -85,16 +86,16 @@ def test_observation_features():
 
 def test_learning_lowers_the_critic_loss_on_a_fixed_problem():
     cfg = dataclasses.replace(CFG, maddpg=dataclasses.replace(CFG.maddpg, batch_size=8))
-    tr = MaddpgTrainer(cfg, seed=5)
+    tr = MaddpgLearner(cfg, seed=5)
     stage = tr.learning_stage(0)
     gen = np.random.default_rng(9)
     probs = [problem(20, gen) for _ in range(4)]
     losses = []
     for k in range(200):
         stage.solve(probs[k % 4], np.zeros((20, 2)))
-        if tr.agent.updates:
-            losses.append(tr.agent.last_losses[0])
-    assert tr.agent.updates > 150
+        if tr.algo.updates:
+            losses.append(tr.algo.last_losses[0])
+    assert tr.algo.updates > 150
     assert np.mean(losses[-20:]) < np.mean(losses[:20])
     assert tr.training_choice("socp", "none").offload == "maddpg"
 

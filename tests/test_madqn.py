@@ -7,13 +7,22 @@ import math
 import numpy as np
 import pytest
 
-from edgesched.agents.madqn import (GRID_CHANNELS, MadqnAgent, MadqnFixedAltitude, MadqnTrainer, MadqnTrajectory,
-                                    move_is_safe, move_set, n_features, observe, reward_shares)
-from edgesched.config import Config, repo_root
-from edgesched.model.coverage import coverage_mask
-from edgesched.model.coverage import coverage_metric as r_t
+from edgesched.core.config import Config, repo_root
+from edgesched.core.contracts import TrajectoryInput
+from edgesched.model.coverage import coverage_mask, r_t
 from edgesched.model.energy import flight_energy
-from edgesched.stages import TrajectoryInput, build
+from edgesched.pipeline import build_stage as build
+from edgesched.trajectory.madqn.learner import Madqn, MadqnLearner
+from edgesched.trajectory.madqn.policy import (
+    GRID_CHANNELS,
+    MadqnFixedAltitude,
+    MadqnTrajectory,
+    move_set,
+    n_features,
+    observe,
+    reward_shares,
+)
+from edgesched.trajectory.safety import MoveLimits, is_safe
 
 CFG = Config()
 SHIPPED = repo_root() / "models" / "madqn.pt"
@@ -76,15 +85,16 @@ def test_observation_masks_vehicles_covered_by_peers():
 
 def test_unsafe_moves_are_rejected_and_the_uav_hovers():
     u = CFG.uav
+    lim = MoveLimits.from_config(CFG)
     prev = np.array([100.0, 100.0, 60.0])
     others = np.array([[100.0 + u.d_min_m + 5.0, 100.0]])
-    assert move_is_safe(prev, prev, others, CFG)
-    assert not move_is_safe(prev + [15.0, 0, 0], prev, others, CFG)       # into d_min
-    assert not move_is_safe(prev + [16.0, 0, 0], prev, np.zeros((0, 2)), CFG)  # too far
-    assert not move_is_safe(prev + [0, 0, 11.0], prev, np.zeros((0, 2)), CFG)
+    assert is_safe(prev, prev, others, lim)
+    assert not is_safe(prev + [15.0, 0, 0], prev, others, lim)       # into d_min
+    assert not is_safe(prev + [16.0, 0, 0], prev, np.zeros((0, 2)), lim)  # too far
+    assert not is_safe(prev + [0, 0, 11.0], prev, np.zeros((0, 2)), lim)
     corner = np.array([5.0, 5.0, 50.0])
-    assert not move_is_safe(corner + [-15.0, 0, 0], corner, np.zeros((0, 2)), CFG)   # out of the box
-    assert not move_is_safe(corner + [0, 0, -10.0], corner, np.zeros((0, 2)), CFG)   # below z_min
+    assert not is_safe(corner + [-15.0, 0, 0], corner, np.zeros((0, 2)), lim)   # out of the box
+    assert not is_safe(corner + [0, 0, -10.0], corner, np.zeros((0, 2)), lim)   # below z_min
 
 
 @pytest.mark.parametrize("fixed", [False, True])
@@ -94,8 +104,8 @@ def test_planned_positions_are_always_safe(fixed):
     gen = np.random.default_rng(11)
     u = CFG.uav
     for trial in range(6):
-        agent = MadqnAgent(CFG, seed=trial)
-        stage = (MadqnFixedAltitude if fixed else MadqnTrajectory)(CFG, agent=agent)
+        q = Madqn(CFG, seed=trial).q
+        stage = (MadqnFixedAltitude if fixed else MadqnTrajectory)(CFG, q=q)
         pos, veh, size = _random_scene(gen)
         for slot in range(30):
             res = stage.plan(_inp(pos, veh, size, slot))
@@ -118,23 +128,23 @@ def test_planned_positions_are_always_safe(fixed):
 def test_inference_is_deterministic_and_learning_changes_the_network(tmp_path):
     gen = np.random.default_rng(2)
     pos, veh, size = _random_scene(gen)
-    a1, a2 = MadqnAgent(CFG, seed=3), MadqnAgent(CFG, seed=3)
-    r1 = MadqnTrajectory(CFG, agent=a1).plan(_inp(pos, veh, size))
-    r2 = MadqnTrajectory(CFG, agent=a2).plan(_inp(pos, veh, size))
+    a1, a2 = Madqn(CFG, seed=3), Madqn(CFG, seed=3)
+    r1 = MadqnTrajectory(CFG, q=a1.q).plan(_inp(pos, veh, size))
+    r2 = MadqnTrajectory(CFG, q=a2.q).plan(_inp(pos, veh, size))
     assert np.array_equal(r1.pos, r2.pos) and r1.info["actions"] == r2.info["actions"]
     # save → load round trip gives the same decisions
     a1.save(tmp_path / "m.pt")
     r3 = MadqnTrajectory(CFG, checkpoint=str(tmp_path / "m.pt")).plan(_inp(pos, veh, size))
     assert np.array_equal(r1.pos, r3.pos)
     # a learning stage fills the buffer and updates the weights
-    tr = MadqnTrainer(dataclasses.replace(CFG, madqn=dataclasses.replace(CFG.madqn, batch_size=8)), seed=4)
-    before = [p.detach().clone() for p in tr.agent.q.parameters()]
+    tr = MadqnLearner(dataclasses.replace(CFG, madqn=dataclasses.replace(CFG.madqn, batch_size=8)), seed=4)
+    before = [p.detach().clone() for p in tr.algo.q.parameters()]
     stage = tr.learning_stage(0)
     p = pos
     for slot in range(6):
         p = stage.plan(_inp(p, veh, size, slot)).pos
-    assert len(tr.agent.buffer) == 5 * 5 and tr.agent.updates >= 1
-    assert any(not np.array_equal(b.numpy(), a.detach().numpy()) for b, a in zip(before, tr.agent.q.parameters()))
+    assert len(tr.algo.buffer) == 5 * 5 and tr.algo.updates >= 1
+    assert any(not np.array_equal(b.numpy(), a.detach().numpy()) for b, a in zip(before, tr.algo.q.parameters()))
     assert tr.episode_stats()["mean_reward"] == pytest.approx(stage.r_t_sum / 6)
     assert tr.training_choice().trajectory == "madqn"
 

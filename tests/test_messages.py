@@ -8,16 +8,28 @@ import pickle
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from jsonschema import Draft202012Validator
 
-from edgesched.config import Config, load
+from edgesched.core.config import Config, load
+from edgesched.core.rng import rng
+from edgesched.core.types import Uavs
 from edgesched.io import messages as M
-from edgesched.io.schemas import (SCHEMA_NAMES, InputError, dumps, fast_check, load_schema, parse_message,
-                                  schema_text, schema_title, schema_version, validator)
-from edgesched.model import mobility, tasks as task_model
-from edgesched.rng import rng
-from edgesched.types import Uavs
+from edgesched.io.schemas import (
+    SCHEMA_NAMES,
+    InputError,
+    dumps,
+    fast_check,
+    load_schema,
+    parse_message,
+    schema_text,
+    schema_title,
+    schema_version,
+    validator,
+)
+from edgesched.model import mobility
+from edgesched.model import tasks as task_model
 
 
 def _slot_parts(slot: int = 17, n: int = 8, seed: int = 5):

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from edgesched.config import Config
+from edgesched.core.config import Config
+from edgesched.core.contracts import OffloadProblem
 from edgesched.model import channels, coverage, energy, queues
 from edgesched.model.links import ShadowState, compute_links
-from edgesched.stages import OffloadProblem
 
 CFG = Config()
 

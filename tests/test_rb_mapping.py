@@ -1,9 +1,10 @@
 """RB quotas and greedy RB assignment (eq. 7)."""
 
 import numpy as np
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from edgesched.resources.rb_mapping import assign_rbs, link_quota, proportional_quota
+from edgesched.resources.mapping import assign_rbs, link_quota, proportional_quota
 
 
 @given(st.lists(st.floats(0, 10, allow_nan=False), min_size=0, max_size=80), st.integers(0, 60))

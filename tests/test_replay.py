@@ -6,11 +6,11 @@ import sys
 
 import pytest
 
-from edgesched.config import Config
+from edgesched.apps.replay import run_replay
+from edgesched.core.config import Config
+from edgesched.core.contracts import StageChoice
 from edgesched.io.generate import generate_trace
 from edgesched.io.trace import read_json_mcap
-from edgesched.pipeline import StageChoice
-from edgesched.replay import run_replay
 
 FAST = StageChoice(trajectory="hover", resources="static", macro="none")
 SUMMARY_KEYS = {"slots", "vehicles", "uavs", "success_rate", "mean_delay_s", "mean_normalized_delay", "energy_j",
@@ -24,8 +24,8 @@ def assignments(path):
 
 def test_dense_replay_is_deterministic_and_has_summary_keys(tmp_path):
     cfg = Config()
-    s1 = run_replay("traces/dense.mcap", cfg, FAST, seed=3, slots=40, out=tmp_path / "a.mcap",
-                    summary_json=tmp_path / "s.json")
+    run_replay("traces/dense.mcap", cfg, FAST, seed=3, slots=40, out=tmp_path / "a.mcap",
+               summary_json=tmp_path / "s.json")
     run_replay("traces/dense.mcap", cfg, FAST, seed=3, slots=40, out=tmp_path / "b.mcap")
     a, b = assignments(tmp_path / "a.mcap"), assignments(tmp_path / "b.mcap")
     assert len(a) == 40 and a == b
@@ -94,7 +94,7 @@ def test_truncated_trace_replays_the_good_slots(tmp_path):
 def test_bad_messages_are_counted_and_named(tmp_path):
     """A trace with a negative size, a NaN and a schema break: one line each, the rest replays."""
     from edgesched.io.schemas import dumps
-    from edgesched.io.trace import JsonMcapWriter, TRACE_TOPICS
+    from edgesched.io.trace import TRACE_TOPICS, JsonMcapWriter
 
     good = [item for item in read_json_mcap("traces/dense.mcap") if not isinstance(item, Exception)][:30]
     path = tmp_path / "bad.mcap"

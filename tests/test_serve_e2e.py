@@ -23,13 +23,13 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from edgesched.config import Config, load, repo_root, resolve_path
+from edgesched.apps.replay import run_replay
+from edgesched.core.config import Config, load, repo_root, resolve_path
+from edgesched.core.contracts import StageChoice
 from edgesched.io.bus import BusOptions, Keys, bound_sockets, free_tcp_port, open_session, query_status
 from edgesched.io.messages import slot_inputs_equal
 from edgesched.io.schemas import InputError, dumps, parse_message
 from edgesched.io.trace import iter_slots, read_json_mcap
-from edgesched.pipeline import StageChoice
-from edgesched.replay import run_replay
 
 N = 15
 FAST = ("hover", "static", "none")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from edgesched.config import Config, load, repo_root
+from edgesched.core.config import Config, load, repo_root
 from edgesched.io.bus import BusOptions, is_loopback, zenoh_config
 
 UNIT = repo_root() / "systemd" / "edgesched.service"
@@ -61,7 +61,7 @@ def test_systemd_analyze_verify(tmp_path):
 
 
 def test_the_units_command_line_parses_with_the_real_cli(tmp_path):
-    from edgesched.commands.serve import serve
+    from edgesched.cli.serve import serve
 
     etc, state = tmp_path / "etc", tmp_path / "state"
     (etc / "edgesched").mkdir(parents=True)

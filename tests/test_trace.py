@@ -15,13 +15,21 @@ from mcap.records import Chunk, Message
 from mcap.stream_reader import breakup_chunk
 
 from edgesched.cli import main as cli
-from edgesched.config import config_hash, load
+from edgesched.core.config import config_hash, load
+from edgesched.core.types import SlotInput
 from edgesched.io.generate import effective_config, generate_slots, generate_trace, initial_uav_positions, load_schedule
 from edgesched.io.messages import assemble, slot_inputs_equal, tasks_to_msg, uavs_to_msg, vehicles_to_msg
 from edgesched.io.schemas import InputError, dumps, schema_bytes
-from edgesched.io.trace import (TRACE_TOPICS, JsonMcapWriter, config_from_metadata, iter_slots, read_json_mcap,
-                                read_metadata, slot_time_ns, trace_info)
-from edgesched.types import SlotInput
+from edgesched.io.trace import (
+    TRACE_TOPICS,
+    JsonMcapWriter,
+    config_from_metadata,
+    iter_slots,
+    read_json_mcap,
+    read_metadata,
+    slot_time_ns,
+    trace_info,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 SMALL = dict(slots=30, vehicles=20, uavs=3, loads=[10.0, 12.0, 14.0], seed=123)

@@ -7,19 +7,25 @@ import dataclasses
 import numpy as np
 import pytest
 
-from edgesched import stages
-from edgesched.config import Config, from_dict
-from edgesched.model.coverage import coverage_mask
-from edgesched.model.coverage_metric import coverage_metric, coverage_metric_terms
+from edgesched.core.config import Config, from_dict
+from edgesched.core.contracts import TrajectoryInput
+from edgesched.eval.trajectory import Scenario, run_policy, synthetic_scenario
+from edgesched.model.coverage import coverage_mask, r_t_terms
 from edgesched.model.energy import flight_energy
-from edgesched.solvers.trajectory_clarabel import ClarabelLocalSolver
-from edgesched.solvers.trajectory_cvxpy import CvxpyLocalSolver
-from edgesched.solvers.trajectory_eval import Scenario, run_policy, synthetic_scenario
-from edgesched.solvers.trajectory_socp import (LocalProblem, LocalSolution, SocpFixedAltitude, SocpParams,
-                                               SocpTrajectory, UavPlanner, check_move, collision_halfplanes,
-                                               pack_problem, sense_vehicles)
-from edgesched.stages import TrajectoryInput
-from edgesched.trajectory import HoverTrajectory
+from edgesched.pipeline import build_stage
+from edgesched.trajectory.hover import HoverTrajectory
+from edgesched.trajectory.safety import check_move
+from edgesched.trajectory.socp.clarabel import ClarabelLocalSolver
+from edgesched.trajectory.socp.cvxpy_ref import CvxpyLocalSolver
+from edgesched.trajectory.socp.problem import (
+    LocalProblem,
+    LocalSolution,
+    SocpParams,
+    collision_halfplanes,
+    pack_problem,
+    sense_vehicles,
+)
+from edgesched.trajectory.socp.stage import SocpFixedAltitude, SocpTrajectory, UavPlanner
 
 CFG = Config()
 P = SocpParams.from_config(CFG)
@@ -261,8 +267,8 @@ def test_backends_agree_over_a_run():
 
 # ------------------------------------------------------------------ registry, metric
 def test_registry_builds_both_variants():
-    socp = stages.build("trajectory", "socp", CFG)
-    fixed = stages.build("trajectory", "socp-fixed-alt", CFG)
+    socp = build_stage("trajectory", "socp", CFG)
+    fixed = build_stage("trajectory", "socp-fixed-alt", CFG)
     assert socp.params.fixed_altitude is None
     assert fixed.params.fixed_altitude == CFG.socp.fixed_altitude_m
     with pytest.raises(ValueError, match="backend"):
@@ -273,15 +279,15 @@ def test_coverage_metric_counts_union_and_penalties():
     cfg = CFG
     uav = np.array([[100.0, 100.0, 60.0], [130.0, 100.0, 50.0]])
     veh = np.array([[100.0, 100.0], [120.0, 100.0], [290.0, 290.0]])   # 2 covered (one by both)
-    t = coverage_metric_terms(veh, uav, uav, cfg)
+    t = r_t_terms(veh, uav, uav, cfg)
     assert t["covered"] == 2
     e = float(flight_energy(uav, uav, cfg).sum())
     w = cfg.weights
-    assert coverage_metric(veh, uav, uav, cfg) == pytest.approx(2 - w.omega_h * 110.0 - w.omega_e * e)
+    assert r_t_terms(veh, uav, uav, cfg)["r_t"] == pytest.approx(2 - w.omega_h * 110.0 - w.omega_e * e)
 
 
 def test_safe_fallback_backs_away_when_hovering_is_unsafe():
-    from edgesched.solvers.trajectory_socp import safe_fallback
+    from edgesched.trajectory.safety import safe_fallback
 
     own = np.array([100.0, 100.0, 60.0])
     pos, safe = safe_fallback(own, np.array([[108.0, 100.0]]), P)

@@ -9,7 +9,7 @@ import pytest
 from click.testing import CliRunner
 
 from edgesched.cli import main
-from edgesched.config import Config
+from edgesched.core.config import Config
 from edgesched.io.generate import generate_trace
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -41,8 +41,8 @@ def test_plot_coverage_is_deterministic(tmp_path):
 
 
 def test_plot_trajectories_from_replay_results(trace, tmp_path):
-    from edgesched.pipeline import StageChoice
-    from edgesched.replay import run_replay
+    from edgesched.apps.replay import run_replay
+    from edgesched.core.contracts import StageChoice
 
     res = tmp_path / "results.mcap"
     run_replay(trace, Config(), StageChoice(trajectory="socp", resources="static", offload="lp", macro="none"),
@@ -62,9 +62,9 @@ def test_plot_trajectories_rejects_a_file_without_assignments(trace, tmp_path):
 
 
 def test_read_assignments_orders_slots(trace, tmp_path):
-    from edgesched.commands.plot import read_assignments
-    from edgesched.pipeline import StageChoice
-    from edgesched.replay import run_replay
+    from edgesched.apps.replay import run_replay
+    from edgesched.cli.plot import read_assignments
+    from edgesched.core.contracts import StageChoice
 
     res = tmp_path / "r.mcap"
     run_replay(trace, Config(), StageChoice(trajectory="hover", resources="static", offload="lp", macro="none"),

@@ -5,10 +5,10 @@ import json
 
 import numpy as np
 
-from edgesched.config import Config
+from edgesched.apps.replay import run_replay
+from edgesched.core.config import Config
+from edgesched.core.contracts import StageChoice
 from edgesched.io.trace import iter_slots, read_json_mcap
-from edgesched.pipeline import StageChoice
-from edgesched.replay import run_replay
 
 
 def test_dense_trace_socp_every_slot_safe(tmp_path):

@@ -42,8 +42,8 @@ from typing import Any
 
 import zenoh
 
-from ..config import BusConfig
-from .schemas import InputError, dumps, parse_message, schema_title
+from edgesched.core.config import BusConfig
+from edgesched.io.schemas import InputError, dumps, parse_message, schema_title
 
 STATE_KINDS: tuple[str, ...] = ("vehicles", "tasks", "uavs")
 MODES: tuple[str, ...] = ("peer", "client")

@@ -7,7 +7,7 @@ Seeds 1 and 2 are reserved for the held-out traces ``traces/dense.mcap`` (seed 1
     sparse: --slots 300 --vehicles 50 --uavs 5 --load 30 --seed 2
 
 A trace is a pure function of (config, slots, vehicles, uavs, loads, seed): draws come from
-``edgesched.rng`` streams per (seed, slot, purpose), and the MCAP writer's options are fixed
+``edgesched.core.rng`` streams per (seed, slot, purpose), and the MCAP writer's options are fixed
 and free of wall-clock, so the same arguments give a byte-identical file.
 """
 
@@ -21,12 +21,13 @@ from typing import Any, Iterator, Sequence
 import numpy as np
 from tqdm import tqdm
 
-from ..config import Config
-from ..model import mobility, tasks as task_model
-from ..rng import rng, slot_rng
-from ..types import Tasks, Uavs, Vehicles
-from .messages import tasks_to_msg, uavs_to_msg, vehicles_to_msg
-from .trace import TRACE_TOPICS, JsonMcapWriter, slot_time_ns, trace_metadata
+from edgesched.core.config import Config
+from edgesched.core.rng import rng, slot_rng
+from edgesched.core.types import Tasks, Uavs, Vehicles
+from edgesched.io.messages import tasks_to_msg, uavs_to_msg, vehicles_to_msg
+from edgesched.io.trace import TRACE_TOPICS, JsonMcapWriter, slot_time_ns, trace_metadata
+from edgesched.model import mobility
+from edgesched.model import tasks as task_model
 
 GENERATOR_VERSION = 1   # bump when the same arguments would give different messages
 RESERVED_SEEDS = {1: "traces/dense.mcap", 2: "traces/sparse.mcap"}  # held-out evaluation traces

@@ -1,4 +1,4 @@
-"""Conversion between validated message dicts and the slot records of ``edgesched.types``.
+"""Conversion between validated message dicts and the slot records of ``edgesched.core.types``.
 
 ``*_to_msg`` round every float to ``io.float_decimals`` (1e-6 m, m/s, rad, Mb, s) so that a
 message that goes through JSON gives back exactly the same arrays.  ``*_from_msg`` sort by id,
@@ -13,9 +13,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..config import Config, IoConfig, TaskConfig
-from ..types import SlotInput, Tasks, Uavs, Vehicles
-from .schemas import InputError
+from edgesched.core.config import Config, IoConfig, TaskConfig
+from edgesched.core.types import SlotInput, Tasks, Uavs, Vehicles
+from edgesched.io.schemas import InputError
 
 INPUT_TOPICS: tuple[str, ...] = ("vehicles", "tasks", "uavs")
 

@@ -23,7 +23,7 @@ from jsonschema import Draft202012Validator
 from referencing import Registry
 from referencing.jsonschema import DRAFT202012
 
-from ..config import IoConfig
+from edgesched.core.config import IoConfig
 
 SCHEMA_NAMES: tuple[str, ...] = ("vehicles", "tasks", "uavs", "uav_command", "assignments", "metrics")
 

@@ -31,12 +31,20 @@ from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import breakup_chunk
 from mcap.writer import CompressionType, IndexType, Writer
 
-from .. import __version__
-from ..config import Config, ConfigError, IoConfig, from_dict
-from ..types import SlotInput
-from .messages import INPUT_TOPICS, assemble
-from .schemas import (InputError, check, dumps, name_for_title, parse_message, schema_bytes,
-                      schema_title, schema_version)
+from edgesched import __version__
+from edgesched.core.config import Config, ConfigError, IoConfig, from_dict
+from edgesched.core.types import SlotInput
+from edgesched.io.messages import INPUT_TOPICS, assemble
+from edgesched.io.schemas import (
+    InputError,
+    check,
+    dumps,
+    name_for_title,
+    parse_message,
+    schema_bytes,
+    schema_title,
+    schema_version,
+)
 
 MAGIC = b"\x89MCAP0\r\n"
 _FOOTER_LEN = 1 + 8 + 8 + 8 + 4          # opcode, length, summary_start, summary_offset_start, crc
@@ -137,7 +145,7 @@ class JsonMcapWriter:
 
 def trace_metadata(cfg: Config, **scenario: Any) -> dict[str, dict[str, str]]:
     """The ``scenario`` (values str, lists as canonical JSON) and ``config`` metadata records."""
-    from ..config import config_hash, to_json
+    from edgesched.core.config import config_hash, to_json
 
     def s(v: Any) -> str:
         return v if isinstance(v, str) else dumps(v).decode()

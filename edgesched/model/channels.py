@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config import ChannelConfig, Config
+from edgesched.core.config import ChannelConfig, Config
 
 LIGHT_SPEED = 299_792_458.0
 

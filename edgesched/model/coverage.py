@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config import Config
+from edgesched.core.config import Config
+from edgesched.model.energy import flight_energy
 
 
 def coverage_radius(z_m: np.ndarray, theta_max_deg: float) -> np.ndarray:
@@ -53,9 +54,39 @@ def associate(alpha: np.ndarray, size_mb: np.ndarray, pathloss_db: np.ndarray, c
     return assoc
 
 
-def coverage_metric(alpha: np.ndarray, uav_z: np.ndarray, e_flight_j: float, cfg: Config) -> float:
-    """R_t = Σ_j s^l_j − ω_h Σ_u h_u − ω_e E_flight (paper §V-A); s^l_j = 1 if vehicle j is
-    inside at least one UAV's coverage."""
+def claim_coverage(vehicle_pos: np.ndarray, uav_pos: np.ndarray, cfg: Config) -> list[np.ndarray]:
+    """Vehicles inside each UAV's disc, claimed in UAV order (masking: a vehicle claimed by
+    an earlier UAV is not claimed again) — the covered ids each UAV broadcasts (§III-A)."""
+    alpha = coverage_mask(vehicle_pos, uav_pos, cfg)
+    taken = np.zeros(vehicle_pos.shape[0], bool)
+    out = []
+    for u in range(uav_pos.shape[0]):
+        mine = alpha[u] & ~taken
+        out.append(np.flatnonzero(mine))
+        taken |= mine
+    return out
+
+
+def double_coverage(alpha: np.ndarray) -> int:
+    """Vehicles inside the coverage discs of two or more UAVs."""
+    return int((alpha.sum(axis=0) >= 2).sum()) if alpha.size else 0
+
+
+def r_t(alpha: np.ndarray, uav_z: np.ndarray, e_flight_j: float, cfg: Config) -> float:
+    """The trajectory metric of paper §V-A:  R_t = Σ_j s^l_j − ω_h Σ_u h_u − ω_e E_flight,
+    s^l_j = 1 if vehicle j is inside at least one UAV's disc (``alpha`` (U, M)), h_u the UAV
+    altitudes, E_flight the fleet's flight energy of the slot (eq. 77777)."""
     covered = int(alpha.any(axis=0).sum()) if alpha.size else 0
     w = cfg.weights
     return float(covered - w.omega_h * float(np.sum(uav_z)) - w.omega_e * e_flight_j)
+
+
+def r_t_terms(vehicle_pos: np.ndarray, uav_pos: np.ndarray, prev_uav_pos: np.ndarray, cfg: Config) -> dict[str, float]:
+    """R_t of the move prev → new from positions alone, with its parts:
+    {covered, altitude_sum_m, e_flight_j, r_t}."""
+    uav_pos = np.asarray(uav_pos, float).reshape(-1, 3)
+    alpha = coverage_mask(np.asarray(vehicle_pos, float).reshape(-1, 2), uav_pos, cfg)
+    e = float(flight_energy(np.asarray(prev_uav_pos, float).reshape(-1, 3), uav_pos, cfg).sum())
+    covered = int(alpha.any(axis=0).sum()) if alpha.size else 0
+    return {"covered": float(covered), "altitude_sum_m": float(uav_pos[:, 2].sum()), "e_flight_j": e,
+            "r_t": r_t(alpha, uav_pos[:, 2], e, cfg)}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config import Config, FlightConfig
+from edgesched.core.config import Config, FlightConfig
 
 
 # ------------------------------------------------------------------ UAV flight, eq. (77777)

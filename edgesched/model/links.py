@@ -11,10 +11,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..config import Config
-from ..types import Links
-from . import channels
-from .coverage import associate, coverage_mask
+from edgesched.core.config import Config
+from edgesched.core.types import Links
+from edgesched.model import channels
+from edgesched.model.coverage import associate, coverage_mask
 
 NO_LINK_DB = -300.0   # gain of a link that does not exist (finite, so arithmetic stays clean)
 

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import Config
-from ..types import Vehicles
+from edgesched.core.config import Config
+from edgesched.core.types import Vehicles
 
 _EPS = 1e-9
 

@@ -7,13 +7,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config import Config
-from ..stages import OffloadProblem
-from ..types import BS, G2A, LOCAL, UAV, V2I, Outcome
-from .energy import comm_energy, compute_energy, objective
+from edgesched.core.config import Config
+from edgesched.core.contracts import OffloadProblem
+from edgesched.core.types import BS, G2A, LOCAL, UAV, V2I, Outcome
+from edgesched.model.energy import comm_energy, compute_energy, objective
 
 EPS_GAMMA = 1e-9      # a share below this is treated as "not offloaded there"
 EPS_TIME = 1e-9       # completion within this of the deadline counts as on time
+
+
+def capacities_mb(cfg: Config) -> tuple[float, float]:
+    """(BS, one UAV) compute capacity per slot in Mb: f Δt / c (eqs. 25–26)."""
+    cp = cfg.compute
+    per = cfg.fleet.slot_s / cp.cycles_per_bit * 1e-6
+    return cp.f_bs_hz * per, cp.f_uav_hz * per
 
 
 def fifo(arrival: np.ndarray, service: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

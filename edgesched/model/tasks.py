@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config import Config
-from ..types import Tasks
+from edgesched.core.config import Config
+from edgesched.core.types import Tasks
 
 
 def draw_sizes(rng: np.random.Generator, n: int, load_mb: float, sizes: list[float]) -> np.ndarray:

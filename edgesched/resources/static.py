@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config import Config
-from ..stages import ResourceInput
-from ..types import Allocation
-from .rb_mapping import allocation_from_quota, link_quota, links_in_use
+from edgesched.core.config import Config
+from edgesched.core.contracts import ResourceInput
+from edgesched.core.types import Allocation
+from edgesched.resources.mapping import allocation_from_quota, link_quota, links_in_use
 
 
 class StaticResources:

@@ -1,0 +1,4 @@
+"""``python -m edgesched`` = the ``edgesched`` command."""
+from edgesched.cli import main
+
+main()

@@ -1,0 +1,104 @@
+"""In-process replay: every slot of an MCAP trace through the pipeline, no network.
+
+UAVs start where the trace's first UAV message puts them and then move as the trajectory
+stage commands (in live use UAVs report their actual positions instead).  Results go to
+an MCAP file with two channels: ``assignments`` (deterministic: no timings) and
+``metrics`` (per-slot metrics and stage timings)."""
+
+from __future__ import annotations
+
+import platform
+from pathlib import Path
+from typing import Any, Callable, Iterable, Iterator
+
+from edgesched import __version__
+from edgesched.apps.summary import Summary
+from edgesched.core.config import Config, config_hash, to_dict, to_json
+from edgesched.core.contracts import StageChoice
+from edgesched.core.types import SlotInput
+from edgesched.io.schemas import InputError
+from edgesched.pipeline import Pipeline, SlotResult
+
+RESULT_TOPICS = {"assignments": "assignments", "metrics": "metrics"}
+
+
+def slot_line(res: SlotResult) -> str:
+    m = res.metrics
+    lat = m["latency_ms"]
+    macro = ""
+    if m.get("macro_called"):
+        macro = f" | macro {'kept' if m['macro_kept'] else 'dropped'} {m['checker']['accepted']}+/{m['checker']['rejected']}-"
+    return (f"slot {res.slot:4d} | tasks {m['tasks']:3d} | success {m['success_rate']:.3f} | "
+            f"delay {m['mean_delay_s']:.3f} s | obj {m['objective']:8.3f} | covered {m['covered_vehicles']:3d} | "
+            f"{lat['slot']:7.1f} ms{macro}")
+
+
+def run_metadata(cfg: Config, choice: StageChoice, seed: int, trace: str | None, extra: dict[str, Any] | None = None) -> dict[str, dict[str, str]]:
+    run = {"edgesched_version": __version__, "seed": str(seed), "config_hash": config_hash(cfg),
+           "python": platform.python_version(), **{k: v for k, v in choice.as_dict().items()}}
+    if trace:
+        run["trace"] = str(trace)
+    if extra:
+        run.update({k: str(v) for k, v in extra.items()})
+    return {"config": {"json": to_json(cfg)}, "run": run}
+
+
+def replay_slots(items: Iterable[SlotInput | InputError], pipeline: Pipeline, summary: Summary,
+                 slots: int | None = None, on_slot: Callable[[SlotResult], None] | None = None,
+                 on_error: Callable[[InputError], None] | None = None) -> Iterator[SlotResult]:
+    """Run the pipeline over slots, counting input errors; yields each slot's result."""
+    done = 0
+    for item in items:
+        if slots is not None and done >= slots:
+            break
+        if isinstance(item, InputError):
+            summary.add_error(item.kind, str(item))
+            if on_error:
+                on_error(item)
+            continue
+        res = pipeline.run_slot(item)
+        summary.add_slot(res.metrics, len(item.vehicles), len(item.uavs.ids))
+        done += 1
+        if on_slot:
+            on_slot(res)
+        yield res
+
+
+def run_replay(trace: str | Path, cfg: Config, choice: StageChoice, seed: int = 0, slots: int | None = None,
+               out: str | Path | None = None, summary_json: str | Path | None = None,
+               on_slot: Callable[[SlotResult], None] | None = None,
+               on_error: Callable[[InputError], None] | None = None,
+               stage_options: dict[str, dict[str, Any]] | None = None,
+               pipeline: Pipeline | None = None) -> dict[str, Any]:
+    """Replay ``trace``; returns the summary (also written to ``summary_json``)."""
+    from edgesched.io.schemas import dumps
+    from edgesched.io.trace import JsonMcapWriter, iter_slots
+
+    pipeline = pipeline or Pipeline(cfg, choice, seed=seed, stage_options=stage_options)
+    summary = Summary()
+    writer = None
+    if out:
+        writer = JsonMcapWriter(str(out), RESULT_TOPICS, run_metadata(cfg, choice, seed, str(trace)))
+    try:
+        for res in replay_slots(iter_slots(str(trace), cfg), pipeline, summary, slots, on_slot, on_error):
+            if writer is not None:
+                t_ns = int(round(res.t * 1e9))
+                writer.write("assignments", res.assignments, t_ns)
+                writer.write("metrics", res.metrics, t_ns)
+        pipeline.flush_feedback()
+    finally:
+        if writer is not None:
+            writer.close()
+    result = summary.result()
+    result.update({"stages": choice.as_dict(), "seed": seed, "config_hash": config_hash(cfg), "trace": str(trace)})
+    extra = getattr(pipeline.resources, "summary", None)
+    if callable(extra):
+        result.update(extra())
+    extra = getattr(pipeline.macro, "summary", None)
+    if callable(extra):
+        result.update(extra())
+    result["config"] = to_dict(cfg)
+    if summary_json:
+        Path(summary_json).parent.mkdir(parents=True, exist_ok=True)
+        Path(summary_json).write_bytes(dumps(result) + b"\n")
+    return result

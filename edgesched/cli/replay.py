@@ -1,0 +1,113 @@
+"""``edgesched replay TRACE``: play a recorded trace through the pipeline (in-process), or with
+``--publish`` onto the Zenoh bus for a running ``edgesched serve``."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from edgesched.apps.summary import format_table
+from edgesched.cli.common import cli_errors, config_options, load_config, stage_options
+from edgesched.cli.serve import bus_options, make_bus_options
+from edgesched.core.contracts import StageChoice
+
+
+@click.command("replay")
+@click.argument("trace", type=click.Path(dir_okay=False))
+@config_options
+@stage_options
+@click.option("--slots", type=int, default=None, help="Replay only the first N slots.")
+@click.option("--out", "out", type=click.Path(dir_okay=False), default=None,
+              help="Results MCAP (channels `assignments` and `metrics`); with --publish: those received.")
+@click.option("--summary-json", type=click.Path(dir_okay=False), default=None, help="Write the summary as JSON.")
+@click.option("--learn/--no-learn", default=False, show_default=True,
+              help="Online DDPG learning (reward decoupling); off keeps replay deterministic.")
+@click.option("--quiet", "-q", is_flag=True, help="No per-slot lines.")
+@click.option("--publish", is_flag=True,
+              help="Publish the trace on the bus for `edgesched serve` instead of running the pipeline here "
+                   "(the stage options are then the daemon's business).")
+@click.option("--rate", type=float, default=1.0, show_default=True, help="--publish: play at this multiple of log time.")
+@click.option("--fast", is_flag=True, help="--publish: lock-step, each slot as soon as the previous one is assigned.")
+@click.option("--loop", is_flag=True, help="--publish: start over at the end (slot numbers keep increasing).")
+@click.option("--timeout", "timeout_s", type=click.FloatRange(min=0), default=None, metavar="S",
+              help="--publish --fast: wait at most S seconds per slot  [default: bus.lockstep_timeout_s].")
+@click.option("--wait", "wait_s", type=click.FloatRange(min=0), default=None, metavar="S",
+              help="--publish: wait up to S seconds for the daemon's liveliness token  [default: bus.wait_daemon_s].")
+@click.option("--uavs", "uavs_mode", type=click.Choice(["simulate", "trace"]), default="simulate", show_default=True,
+              help="--publish: UAV reports from the daemon's trajectory commands, or the trace's own.")
+@bus_options
+@cli_errors
+def replay(trace: str, config_path: str | None, overrides: tuple[str, ...], trajectory: str, resources: str,
+           offload: str, macro: str, seed: int, slots: int | None, out: str | None, summary_json: str | None,
+           learn: bool, quiet: bool, publish: bool, rate: float, fast: bool, loop: bool, timeout_s: float | None,
+           wait_s: float | None, uavs_mode: str, mode: str | None, connect: tuple[str, ...], listen: tuple[str, ...],
+           zenoh_config: str | None, multicast_scouting: bool | None) -> None:
+    """Play TRACE (an MCAP file) slot by slot through the scheduler, in-process.
+
+    Prints one line per slot and the paper's metrics at the end.  With --publish, plays TRACE
+    onto the bus instead (like `ros2 bag play`), simulating the UAVs from the daemon's
+    trajectory commands, and writes the assignments it receives to --out.
+    """
+    cfg = load_config(config_path, overrides)
+    if publish:
+        return _publish(trace, cfg, slots, out, summary_json, quiet, rate, fast, loop, timeout_s, wait_s, uavs_mode,
+                        make_bus_options(mode, connect, listen, zenoh_config, multicast_scouting))
+    from edgesched.apps.replay import run_replay, slot_line
+
+    choice = StageChoice(trajectory=trajectory, resources=resources, offload=offload, macro=macro)
+    options = {"resources": {"learn": learn, "seed": seed}, "macro": {"mode": "replay"}}
+
+    def on_slot(res) -> None:
+        if not quiet:
+            click.echo(slot_line(res))
+
+    def on_error(err) -> None:
+        click.echo(str(err), err=True)
+
+    try:
+        summary = run_replay(trace, cfg, choice, seed=seed, slots=slots, out=out, summary_json=summary_json,
+                             on_slot=on_slot, on_error=on_error, stage_options=options)
+    except FileNotFoundError as exc:
+        raise click.ClickException(str(exc)) from exc
+    click.echo(f"\nedgesched replay {trace}  [{choice.trajectory} + {choice.resources} + {choice.macro} + {choice.offload}, seed {seed}]")
+    click.echo(format_table(summary))
+    sys.stdout.flush()
+
+
+def _publish(trace, cfg, slots, out, summary_json, quiet, rate, fast, loop, timeout_s, wait_s, uavs_mode, bus) -> None:
+    import signal
+
+    from edgesched.apps.daemon import configure_logging
+    from edgesched.apps.playback import Playback, PlaybackOptions
+    from edgesched.io.bus import BusError
+
+    configure_logging("warning")
+
+    def on_slot(d: dict) -> None:
+        if not quiet:
+            click.echo(f"slot {d['slot']:4d} | vehicles {d['vehicles']:3d} | assigned after {d['latency_ms']:8.1f} ms")
+
+    try:
+        pb = Playback(trace, cfg, bus, PlaybackOptions(rate=rate, fast=fast, loop=loop, slots=slots, timeout_s=timeout_s,
+                                                       wait_s=wait_s, uavs=uavs_mode, out=out, summary_json=summary_json),
+                      on_slot=on_slot)
+    except (FileNotFoundError, ValueError) as exc:
+        raise click.ClickException(str(exc)) from None
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: pb.stop())
+    try:
+        s = pb.run()
+    except BusError as exc:
+        raise click.ClickException(str(exc)) from None
+    lat = s["latency_ms"]
+    click.echo(f"\nedgesched replay {trace} --publish  [{s['mode']}] on {pb.keys.base}")
+    rows = [("slots published", s["slots_published"]), ("assignments received", s["assignments_received"]),
+            ("metrics received", s["metrics_received"]), ("timeouts", s["timeouts"]),
+            ("stale UAV reports", s["uav_stale"]), ("invalid received", s["invalid_received"]),
+            ("publish→assignment p50 / p99", f"{lat['p50']:.2f} / {lat['p99']:.2f} ms"), ("wall", f"{s.get('wall_s', 0):.2f} s")]
+    w = max(len(r[0]) for r in rows)
+    click.echo("\n".join(f"  {k:<{w}}  {v}" for k, v in rows))
+    sys.stdout.flush()
+    if s["slots_published"] and not s["assignments_received"]:
+        sys.exit(1)

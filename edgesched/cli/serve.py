@@ -1,0 +1,136 @@
+"""``edgesched serve`` (the daemon) and ``edgesched router`` (a Zenoh router for tests and
+small deployments), plus the Zenoh options that every bus command shares."""
+
+from __future__ import annotations
+
+import sys
+from typing import Any, Callable
+
+import click
+
+from edgesched.cli.common import cli_errors, config_options, load_config, stage_options
+from edgesched.core.contracts import StageChoice
+
+
+def bus_options(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """``--mode/--connect/--listen/--zenoh-config/--[no-]multicast-scouting`` (as zenoh-python's examples)."""
+    opts = [
+        click.option("--multicast-scouting/--no-multicast-scouting", "multicast_scouting", default=None,
+                     help="Zenoh UDP multicast scouting  [default: bus.multicast_scouting = off]."),
+        click.option("--zenoh-config", "zenoh_config", type=click.Path(dir_okay=False, exists=True), default=None,
+                     help="Zenoh JSON5 config file (the other options override it)."),
+        click.option("--listen", "-l", "listen", multiple=True, metavar="ENDPOINT",
+                     help="Endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)."),
+        click.option("--connect", "-e", "connect", multiple=True, metavar="ENDPOINT",
+                     help="Endpoint to connect to, e.g. tcp/10.0.0.2:7447 (repeatable)."),
+        click.option("--mode", "-m", "mode", type=click.Choice(["peer", "client"]), default=None,
+                     help="Zenoh session mode  [default: peer for serve, client for replay --publish and record]."),
+    ]
+    for o in opts:
+        fn = o(fn)
+    return fn
+
+
+def make_bus_options(mode: str | None, connect: tuple[str, ...], listen: tuple[str, ...], zenoh_config: str | None,
+                     multicast_scouting: bool | None):
+    from edgesched.io.bus import BusOptions
+
+    return BusOptions(mode=mode, connect=tuple(connect), listen=tuple(listen), zenoh_config=zenoh_config,
+                      multicast_scouting=multicast_scouting)
+
+
+@click.command("serve")
+@config_options
+@stage_options
+@bus_options
+@click.option("--out", type=click.Path(dir_okay=False), default=None,
+              help="Results MCAP of what was published (channels `assignments` and `metrics`).")
+@click.option("--summary-json", type=click.Path(dir_okay=False), default=None, help="Write the run summary at exit.")
+@click.option("--max-slots", type=click.IntRange(min=1), default=None, help="Exit 0 after serving N slots.")
+@click.option("--idle-exit", type=click.FloatRange(min=0), default=None, metavar="S",
+              help="Exit 0 after S seconds without a valid state message.")
+@click.option("--log-level", type=click.Choice(["debug", "info", "warning", "error"]), default="info", show_default=True)
+@click.option("--quiet", "-q", is_flag=True, help="No summary table at exit.")
+@cli_errors
+def serve(config_path: str | None, overrides: tuple[str, ...], trajectory: str, resources: str, offload: str,
+          macro: str, seed: int, mode: str | None, connect: tuple[str, ...], listen: tuple[str, ...],
+          zenoh_config: str | None, multicast_scouting: bool | None, out: str | None, summary_json: str | None,
+          max_slots: int | None, idle_exit: float | None, log_level: str, quiet: bool) -> None:
+    """Run the scheduler daemon on the Zenoh bus.
+
+    Subscribes to <prefix>/<cell>/state/{vehicles,tasks,uavs}, runs each slot through the same
+    pipeline as `edgesched replay` (same --config/--set/stage options), publishes
+    assign/offload, assign/uav/<id> and metrics, answers <prefix>/<cell>/status and holds the
+    liveliness token alive/daemon.  By default an embedded peer listening on loopback only.
+    SIGTERM/SIGINT stop it cleanly (exit 0).  See README "Bus: key expressions and schemas".
+    """
+    from edgesched.apps.daemon import Daemon, ServeOptions, configure_logging
+    from edgesched.apps.summary import format_table
+    from edgesched.io.bus import BusError, Keys
+
+    cfg = load_config(config_path, overrides)
+    configure_logging(log_level)
+    try:
+        Keys.from_config(cfg.bus)
+    except BusError as exc:
+        raise click.UsageError(str(exc)) from None
+    choice = StageChoice(trajectory=trajectory, resources=resources, offload=offload, macro=macro)
+    daemon = Daemon(cfg, choice, seed=seed, bus=make_bus_options(mode, connect, listen, zenoh_config, multicast_scouting),
+                    opts=ServeOptions(out=out, summary_json=summary_json, max_slots=max_slots, idle_exit_s=idle_exit,
+                                      log_level=log_level, quiet=quiet))
+    try:
+        code = daemon.run()
+    except BusError as exc:
+        raise click.ClickException(str(exc)) from None
+    if not quiet and daemon.result:
+        click.echo(f"edgesched serve {daemon.keys.base}  [{choice.trajectory} + {choice.resources} + {choice.macro} + "
+                   f"{choice.offload}, seed {seed}]  stopped: {daemon.stop_reason or 'end'}")
+        click.echo(format_table(daemon.result))
+    sys.stdout.flush()
+    sys.exit(code)
+
+
+@click.command("router")
+@config_options
+@click.option("--listen", "-l", "listen", multiple=True, metavar="ENDPOINT",
+              help="Endpoint to listen on (repeatable)  [default: bus.listen = tcp/127.0.0.1:7447].")
+@click.option("--connect", "-e", "connect", multiple=True, metavar="ENDPOINT", help="Other routers (repeatable).")
+@click.option("--zenoh-config", "zenoh_config", type=click.Path(dir_okay=False, exists=True), default=None,
+              help="Zenoh JSON5 config file.")
+@click.option("--multicast-scouting/--no-multicast-scouting", "multicast_scouting", default=None)
+@cli_errors
+def router(config_path: str | None, overrides: tuple[str, ...], listen: tuple[str, ...], connect: tuple[str, ...],
+           zenoh_config: str | None, multicast_scouting: bool | None) -> None:
+    """Run a Zenoh router (zenoh-python in router mode) until SIGTERM/SIGINT.
+
+    For a daemon and its clients in `--mode client`; loopback only by default."""
+    import signal
+    import threading
+
+    import structlog
+
+    from edgesched.apps.daemon import configure_logging, sd_notify
+    from edgesched.io.bus import BusError, configured_endpoints, open_session
+    from edgesched.io.bus import zenoh_config as make_conf
+
+    cfg = load_config(config_path, overrides)
+    configure_logging("info")
+    log = structlog.get_logger("edgesched.router")
+    opts = make_bus_options(None, connect, listen, zenoh_config, multicast_scouting)
+    stop = threading.Event()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        eps = configured_endpoints(make_conf(opts, cfg.bus, "router"))
+        session = open_session(opts, cfg.bus, "router")
+    except BusError as exc:
+        raise click.ClickException(str(exc)) from None
+    log.info("ready", zid=str(session.info.zid()), **eps)
+    sd_notify("READY=1")
+    try:
+        while not stop.wait(0.2):
+            pass
+    finally:
+        sd_notify("STOPPING=1")
+        session.close()
+        log.info("stopped")

@@ -1,0 +1,99 @@
+"""``edgesched eval --report``: ``report.md`` with the tables, the paper's checks and the figures."""
+
+from __future__ import annotations
+
+import platform
+from pathlib import Path
+from typing import Sequence
+
+from edgesched.core.config import Config, config_hash
+from edgesched.core.contracts import StageChoice
+from edgesched.eval.methods import LABELS, fmt_load, label
+from edgesched.eval.results import EvalResult, aggregate
+
+TABLES = (
+    ("success_rate", "Task success rate", "{:.4f}"),
+    ("mean_delay_s", "Mean task completion time (s)", "{:.4f}"),
+    ("objective", "Objective per slot (ω1 Σ T/T_max + ω2 E + ω3 Σ ξ)", "{:.3f}"),
+    ("weighted_energy", "Weighted energy per slot (J), 0.3 · flight + 1 · computation + 100 · communication", "{:.1f}"),
+    ("energy_flight_j", "Flight energy per slot (J)", "{:.1f}"),
+    ("energy_compute_j", "Computation energy per slot (J)", "{:.1f}"),
+    ("energy_comm_j", "Communication energy per slot (J)", "{:.4f}"),
+    ("coverage_metric", "Coverage metric R_t per slot", "{:.3f}"),
+    ("local_share", "Diagnostics: share of the load computed on the vehicles (local)", "{:.3f}"),
+    ("bs_share", "Diagnostics: share of the load computed at the BS", "{:.3f}"),
+    ("bs_over_capacity_mb", "Diagnostics: BS load above its capacity f_I Δt / c per slot (Mb)", "{:.2f}"),
+    ("failed_late_local", "Diagnostics: share of the failed tasks whose local part is late", "{:.3f}"),
+)
+FIGURES = (
+    ("delay_vs_load.png", "Delay vs load (paper Fig. task_completion_time)"),
+    ("energy_vs_load.png", "Weighted energy vs load (paper Fig. energy_consumption)"),
+    ("success_vs_load.png", "Success rate vs load (paper Fig. task_success_rate)"),
+    ("objective_vs_load.png", "Objective vs load (paper Fig. object)"),
+    ("coverage_rt.png", "R_t per slot of the trajectory stages (paper Fig. path_planning_performance)"),
+)
+
+
+def _table(agg: dict, methods: dict[str, StageChoice], loads: Sequence[float], key: str, fmt: str) -> list[str]:
+    head = "| method | " + " | ".join(f"{fmt_load(L)} Mb" for L in loads) + " |"
+    lines = [head, "|---|" + "---:|" * len(loads)]
+    for m in methods:
+        cells = []
+        for L in loads:
+            d = agg.get(m, {}).get(fmt_load(L), {}).get(key)
+            if d is None:
+                cells.append("–")
+            elif d["n"] > 1:
+                cells.append(f"{fmt.format(d['mean'])} ± {fmt.format(d['std'])}")
+            else:
+                cells.append(fmt.format(d["mean"]))
+        lines.append(f"| {label(m)} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def write_report(res: EvalResult, methods: dict[str, StageChoice], loads: Sequence[float], seeds: Sequence[int],
+                 slots: int, cfg: Config, command: str) -> Path:
+    agg = aggregate(res.rows)
+    L: list[str] = ["# Evaluation (paper §V)", ""]
+    L += ["Produced by", "", "```sh", command or "edgesched eval", "```", ""]
+    L += [f"Wall time {res.wall_s:.0f} s on this machine ({platform.machine()}, Python {platform.python_version()}); "
+          f"config hash `{config_hash(cfg)}`.  For each load and each evaluation seed a trace of {slots} slots "
+          f"({cfg.fleet.n_vehicles} vehicles, {cfg.fleet.n_uavs} UAVs, constant load) is generated with generator "
+          f"seed {', '.join(str(s) for s in seeds)} (`eval.seed_base` = {cfg.eval.seed_base}; training traces use "
+          f"seeds 100 … 999, the held-out replay traces seeds 1 and 2).  Every method replays every trace through "
+          f"the same pipeline; ± is the sample standard deviation over seeds.  The paper's LVM-Traj needs a large "
+          f"vision model that cannot run here and is left out.", ""]
+    L += ["## Methods", "", "| id | name | trajectory | resources | macro | offload |", "|---|---|---|---|---|---|"]
+    for m, ch in methods.items():
+        L.append(f"| `{m}` | {LABELS.get(m, m)} | {ch.trajectory} | {ch.resources} | {ch.macro} | {ch.offload} |")
+    L += ["", "## The paper's findings, checked", "", "| finding | result | numbers |", "|---|---|---|"]
+    for c in res.checks:
+        mark = {"pass": "**pass**", "fail": "**FAIL**", "n/a": "n/a"}[c["status"]]
+        L.append(f"| {c['name']} | {mark} | {c['detail']} |")
+    L.append("")
+    whys = [c for c in res.checks if c["status"] == "fail" and c.get("why")]
+    if whys:
+        L += ["Why the failed findings fail here:", ""]
+        L += [f"- *{c['name']}*: {c['why']}" for c in whys]
+        L.append("")
+    for key, title, fmt in TABLES:
+        L += [f"## {title}", ""] + _table(agg, methods, loads, key, fmt) + [""]
+    L += ["## Figures", ""]
+    for f, title in FIGURES:
+        if (res.out_dir / f).is_file():
+            L += [f"### {title}", "", f"![{title}]({f})", ""]
+    for v in res.views:
+        f = f"alloc_omega2_{v['omega2']:g}.png"
+        L += [f"### Single-slot allocation, ω2 = {v['omega2']:g} ({label(v['method'])}, slot {v['slot']}, "
+              f"{v['load_mb']:g} Mb)", "",
+              f"BS load {v['load_bs_mb']:.2f} / {v['cap_bs_mb']:g} Mb, UAV loads "
+              f"{', '.join(f'{x:.2f}' for x in v['load_uav_mb'])} / {v['cap_uav_mb']:g} Mb each, local "
+              f"{v['load_local_mb']:.2f} Mb; success {v['success_rate']:.3f}, mean delay {v['mean_delay_s']:.3f} s, "
+              f"objective {v['objective']:.3f}.", "", f"![allocation ω2 = {v['omega2']:g}]({f})", ""]
+    L += ["## Files", "", "`results.csv` (one row per method × load × seed), `per_slot.csv` (per-slot R_t, success, "
+          "delay, objective), `summary.json` (aggregates and checks), `alloc_omega2_*.json` (allocation-view data), "
+          "`timings.json` (wall time per cell; the only file that changes between identical runs besides this "
+          "report's wall time).", ""]
+    path = res.out_dir / "report.md"
+    path.write_text("\n".join(L))
+    return path

@@ -1,0 +1,79 @@
+"""Small self-consistent ``MacroInput`` slots built directly from numpy arrays.
+
+Used by the few-shot example generator (``make_examples``), the profiler and the tests:
+they need slots with failed and surplus tasks without running the whole pipeline.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from edgesched.core.config import Config
+from edgesched.core.contracts import MacroInput
+from edgesched.core.types import Allocation, Links, OffloadSolution, Outcome
+
+
+def _rates(rb_link: np.ndarray, power_dbm: np.ndarray, gain_db: np.ndarray, rb_hz: float) -> np.ndarray:
+    m = power_dbm.shape[0]
+    rates = np.zeros((m, 2))
+    for r, code in enumerate(rb_link.tolist()):
+        if code >= 0:
+            v, l = divmod(code, 2)
+            snr = 10 ** ((gain_db[v, l, r] + power_dbm[v, l]) / 10)
+            rates[v, l] += rb_hz * np.log2(1 + snr)
+    return rates
+
+
+def synthetic_input(seed: int, cfg: Config | None = None, n_vehicles: int = 8, n_uavs: int = 2,
+                    n_rb: int = 24, slot: int = 0, id_base: int = 0) -> MacroInput:
+    """A random slot with a few late tasks, a few early ones and uneven RB holdings."""
+    cfg = cfg or Config()
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x51A7]))
+    m = n_vehicles
+    ids = id_base + np.sort(rng.choice(9 * m, size=m, replace=False)).astype(np.int64)
+    size = rng.choice(np.array([0.0, 0.5, 1.0, 2.0]), size=m, p=[0.15, 0.25, 0.3, 0.3])
+    deadline = np.full(m, cfg.tasks.deadline_s)
+    assoc = np.where(rng.random(m) < 0.6, rng.integers(0, max(n_uavs, 1), m), -1).astype(np.int64)
+    if n_uavs == 0:
+        assoc[:] = -1
+    alpha = np.zeros((n_uavs, m), bool)
+    for v in range(m):
+        if assoc[v] >= 0:
+            alpha[assoc[v], v] = True
+    gain = np.round(rng.normal(8.0, 6.0, size=(m, 2, n_rb)), 2)
+    gain[assoc < 0, 1, :] = np.nan
+    links = Links(alpha=alpha, assoc=assoc, gain_db=gain,
+                  g2a_pathloss_db=np.where(assoc >= 0, rng.uniform(80, 100, m), np.nan),
+                  v2i_pathloss_db=rng.uniform(90, 120, m))
+    # uneven RB ownership: every usable link of an active vehicle gets a random weight
+    usable = np.stack([np.ones(m, bool), assoc >= 0], axis=1)
+    weight = rng.gamma(0.8, 1.0, size=(m, 2)) * usable * np.where(size > 0, 1.0, 0.3)[:, None]
+    codes = np.flatnonzero(weight.reshape(-1) > 0)
+    p = weight.reshape(-1)[codes] / weight.reshape(-1)[codes].sum()
+    rb_link = rng.choice(codes, size=n_rb, p=p).astype(np.int64)
+    rb_link[rng.random(n_rb) < 0.05] = -1
+    power = np.round(rng.choice(np.array([cfg.channel.p_min_dbm, 10.0, 17.0, 20.0, cfg.channel.p_max_dbm]), size=(m, 2)), 1)
+    alloc = Allocation(rb_link, power)
+    rates = _rates(rb_link, power, np.nan_to_num(gain, nan=-np.inf), cfg.channel.rb_bandwidth_hz)
+    # outcome: completion times drawn around the deadline, some late, some early
+    active = size > 0
+    gamma = rng.dirichlet(np.ones(3), size=m)
+    gamma[:, 1] *= (assoc >= 0) & (rates[:, 1] > 0)     # UAV branch needs a g2a link with RBs
+    gamma[:, 2] *= rates[:, 0] > 0                       # BS branch needs a v2i link with RBs
+    gamma /= gamma.sum(axis=1, keepdims=True)
+    t_local = np.round(gamma[:, 0] * size / 0.5 * rng.uniform(0.3, 0.9, m), 3)
+    t_uav = np.where(gamma[:, 1] > 0, np.round(rng.uniform(0.1, 1.6, m), 3), 0.0)
+    t_bs = np.where(gamma[:, 2] > 0, np.round(rng.uniform(0.1, 1.6, m), 3), 0.0)
+    t_total = np.where(active, np.maximum.reduce([t_local, t_uav, t_bs]), 0.0)
+    for arr in (t_local, t_uav, t_bs):
+        arr[~active] = 0.0
+    xi = np.maximum(0.0, t_total - deadline) * active
+    success = active & (t_total <= deadline)
+    outcome = Outcome(t_local=t_local, t_uav=t_uav, t_bs=t_bs, t_total=t_total,
+                      queue_uav=np.zeros(m), queue_bs=np.zeros(m), xi=xi, success=success, active=active,
+                      e_compute=1.0, e_comm=1.0, e_flight=100.0,
+                      objective=float(np.sum(t_total / deadline) + 5.0 * xi.sum()),
+                      normalized_delay=float(np.sum(t_total[active] / deadline[active])))
+    lp = OffloadSolution(gamma=gamma, t_pred=t_total.copy(), xi_pred=xi.copy(), objective=outcome.objective)
+    return MacroInput(slot=slot, vehicle_ids=ids, size_mb=size, deadline_s=deadline, links=links,
+                      uav_ids=np.arange(n_uavs, dtype=np.int64), alloc=alloc, rates=rates, lp=lp, outcome=outcome)

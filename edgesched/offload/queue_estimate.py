@@ -1,0 +1,67 @@
+"""Queue-delay estimate Q̂ of eq. (queuing_est).
+
+    Q̂^k_m = Q̄^k(D_m)        at iteration 0: the mean of the historical FIFO waits at node k
+                             of tasks with load D_m (bucketed by size),
+          = Q^k_{m, prev}    at iteration i > 0: the actual FIFO wait of the previous
+                             iteration's solution (0 where the task did not use node k).
+
+Nodes are the BS and each UAV (by index).  History is a bounded window per (node, bucket),
+fed with the executed outcome of every slot, so the estimate adapts to the load.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict, deque
+
+import numpy as np
+
+from edgesched.core.config import Config
+from edgesched.core.types import BS, G2A, UAV, V2I, Outcome
+from edgesched.model.queues import EPS_GAMMA, queue_delays
+
+BS_NODE = -1
+
+
+class QueueEstimator:
+    def __init__(self, cfg: Config) -> None:
+        self.levels = np.asarray(sorted(cfg.tasks.sizes_mb), float)
+        self.window = cfg.lp.history_window
+        self._hist: dict[tuple[int, int], deque] = defaultdict(lambda: deque(maxlen=self.window))
+
+    def bucket(self, size_mb: np.ndarray) -> np.ndarray:
+        return np.argmin(np.abs(np.asarray(size_mb, float)[:, None] - self.levels[None, :]), axis=1)
+
+    def _mean(self, node: int, b: int) -> float:
+        h = self._hist.get((node, b))
+        return float(np.mean(h)) if h else 0.0
+
+    def initial(self, size_mb: np.ndarray, assoc: np.ndarray) -> np.ndarray:
+        """(M, 2) Q̄ in link order [V2I → BS, G2A → UAV] (iteration 0)."""
+        b = self.bucket(size_mb)
+        q = np.zeros((len(size_mb), 2))
+        for m in range(len(size_mb)):
+            q[m, V2I] = self._mean(BS_NODE, int(b[m]))
+            if assoc[m] >= 0:
+                q[m, G2A] = self._mean(int(assoc[m]), int(b[m]))
+        return q
+
+    @staticmethod
+    def previous(outcome: Outcome) -> np.ndarray:
+        """(M, 2) actual waits of the previous iteration (iteration > 0)."""
+        return queue_delays(outcome)
+
+    def record(self, size_mb: np.ndarray, assoc: np.ndarray, gamma: np.ndarray, outcome: Outcome) -> None:
+        """Add the executed waits of the tasks that used each node to the history."""
+        b = self.bucket(size_mb)
+        for m in np.flatnonzero((gamma[:, BS] > EPS_GAMMA) & (size_mb > 0)):
+            self._hist[(BS_NODE, int(b[m]))].append(float(outcome.queue_bs[m]))
+        for m in np.flatnonzero((gamma[:, UAV] > EPS_GAMMA) & (assoc >= 0) & (size_mb > 0)):
+            self._hist[(int(assoc[m]), int(b[m]))].append(float(outcome.queue_uav[m]))
+
+    def snapshot(self) -> dict[str, float]:
+        """Current means, for logs and tests: {"bs/1.0": 0.02, "uav2/0.5": …}."""
+        out = {}
+        for (node, b), h in sorted(self._hist.items()):
+            name = "bs" if node == BS_NODE else f"uav{node}"
+            out[f"{name}/{self.levels[b]:g}"] = float(np.mean(h)) if h else 0.0
+        return out

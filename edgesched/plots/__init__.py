@@ -1,1 +1,0 @@
-"""Figures (matplotlib, Agg backend, PNG)."""

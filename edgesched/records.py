@@ -1,0 +1,107 @@
+"""The per-slot records the pipeline publishes: ``assignments`` (the schedule, deterministic
+byte for byte, no timings — schema ``edgesched.Assignments``) and ``metrics`` (the paper's
+metrics of the slot and stage timings — schema ``edgesched.Metrics``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from edgesched.core.config import Config
+from edgesched.core.contracts import MacroResult
+from edgesched.core.types import Allocation, Links, OffloadSolution, Outcome, SlotInput, TrajectoryResult
+from edgesched.model.coverage import r_t
+
+OUT_DECIMALS = 6      # floats in the assignments record
+
+
+def _r(x: float) -> float:
+    return float(round(float(x), OUT_DECIMALS)) + 0.0   # + 0.0 turns -0.0 into 0.0
+
+
+def assignments(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Links, alloc: Allocation,
+                sol: OffloadSolution, out: Outcome, macro: MacroResult, macro_policy: str, final_label: str,
+                changed: bool, uav_ids: np.ndarray, cfg_hash: str, stages: dict[str, str]) -> dict[str, Any]:
+    """The slot's ``edgesched.Assignments`` message: deterministic, no timings."""
+    owner = alloc.rb_link
+    vehicles = []
+    for m, vid in enumerate(inp.vehicles.ids.tolist()):
+        u = int(links.assoc[m])
+        vehicles.append({
+            "id": int(vid),
+            "size_mb": _r(inp.tasks.size_mb[m]),
+            "uav": int(uav_ids[u]) if u >= 0 else None,
+            "rbs_v2i": np.flatnonzero(owner == 2 * m).tolist(),
+            "rbs_g2a": np.flatnonzero(owner == 2 * m + 1).tolist(),
+            "power_dbm_v2i": _r(alloc.power_dbm[m, 0]),
+            "power_dbm_g2a": _r(alloc.power_dbm[m, 1]),
+            "gamma_local": _r(sol.gamma[m, 0]),
+            "gamma_uav": _r(sol.gamma[m, 1]),
+            "gamma_bs": _r(sol.gamma[m, 2]),
+            "t_pred_s": _r(sol.t_pred[m]),
+            "t_sim_s": _r(min(out.t_total[m], 1e9)),
+            "success": bool(out.success[m]) if out.active[m] else None,
+        })
+    fallback_set = set(traj.info.get("fallback_uavs", []))
+    uavs = []
+    for u, uid in enumerate(uav_ids.tolist()):
+        covered = traj.covered[u] if u < len(traj.covered) else np.array([], int)
+        uavs.append({
+            "slot": int(inp.slot), "t": _r(inp.t), "id": int(uid),
+            "x": float(pos[u, 0]), "y": float(pos[u, 1]), "z": float(pos[u, 2]),
+            "covered": sorted(int(inp.vehicles.ids[j]) for j in covered),
+            "fallback": u in fallback_set,
+        })
+    macro_rec = {
+        "policy": macro_policy,
+        "kept": final_label.startswith("macro"),
+        "changed": bool(changed),
+        "actions": macro.actions,
+        "rejected": macro.rejected,
+        "rationale": macro.rationale,
+        "info": macro.info,
+    }
+    return {"slot": int(inp.slot), "t": _r(inp.t), "config_hash": cfg_hash,
+            "stages": stages, "vehicles": vehicles, "uavs": uavs, "macro": macro_rec}
+
+
+def metrics(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Links, out: Outcome, final_label: str,
+            objective_without_macro: float, macro: MacroResult, e_flight: float, timings: dict[str, Any],
+            cfg: Config) -> dict[str, Any]:
+    """The slot's ``edgesched.Metrics`` message (timings included)."""
+    act = out.active
+    n_act = int(act.sum())
+    lat = {k: float(v) for k, v in timings.items() if k != "lp_solves"}
+    lat.update({f"macro_{k}": float(v) for k, v in macro.timings_ms.items()})
+    return {
+        "slot": int(inp.slot),
+        "tasks": n_act,
+        "successes": int(out.success.sum()),
+        "success_rate": float(out.success.sum() / n_act) if n_act else 1.0,
+        "mean_delay_s": float(out.t_total[act].mean()) if n_act else 0.0,
+        "normalized_delay": float(out.normalized_delay),
+        "objective": float(out.objective),
+        "objective_without_macro": float(objective_without_macro),
+        "energy_j": {"flight": e_flight, "compute": out.e_compute, "comm": out.e_comm},
+        "coverage_metric": r_t(links.alpha, pos[:, 2], e_flight, cfg),
+        "covered_vehicles": int(links.alpha.any(axis=0).sum()) if links.alpha.size else 0,
+        "double_covered": int((links.alpha.sum(axis=0) > 1).sum()) if links.alpha.size else 0,
+        "trajectory_fallbacks": int(traj.fallbacks),
+        "trajectory_solve_ms": [float(x) for x in traj.solve_ms],
+        "lp_solve_ms": [float(x) for x in timings.get("lp_solves", [])],
+        "final": final_label,
+        "macro_called": bool(macro.info.get("called", False)),
+        "macro_kept": final_label.startswith("macro"),
+        "checker": {"accepted": len(macro.actions), "rejected": len(macro.rejected),
+                    "by_reason": _count_reasons(macro.rejected)},
+        "latency_ms": lat,
+    }
+
+
+def _count_reasons(rejected: list[dict]) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for r in rejected:
+        key = str(r.get("reason", "unknown")).split(":")[0]
+        out[key] = out.get(key, 0) + 1
+    return dict(sorted(out.items()))

@@ -1,0 +1,208 @@
+"""Mapping of resource quotas onto the N_RB resource blocks of the band (eq. 7).
+
+V2I and G2A links share the 55 RBs of the 10 MHz band; every RB has at most one owner
+(orthogonal links).  Quotas come from priorities by the largest-remainder method; RB
+indices are then assigned greedily by channel gain, round-robin over the links so that
+no link takes all the best blocks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from edgesched.core.types import G2A, V2I, Allocation, Links
+
+
+def links_in_use(size_mb: np.ndarray, links: Links) -> np.ndarray:
+    """(M, 2) bool: V2I for every vehicle with a task, G2A where it also has a UAV."""
+    active = np.asarray(size_mb) > 0
+    return np.stack([active, active & (links.assoc >= 0)], axis=1)
+
+
+def proportional_quota(weights: np.ndarray, n_total: int, minimum: int = 1) -> np.ndarray:
+    """Integer quotas ∝ ``weights`` summing to ``n_total``, each ≥ ``minimum``.
+
+    If there are more entries than ``n_total // minimum``, only the heaviest entries
+    (ties: lower index first) get their minimum and the rest get 0.
+    """
+    w = np.asarray(weights, float)
+    k = w.size
+    q = np.zeros(k, dtype=np.int64)
+    if k == 0 or n_total <= 0:
+        return q
+    order = np.lexsort((np.arange(k), -w))          # heaviest first, stable
+    if k * minimum > n_total:
+        q[order[: n_total // minimum]] = minimum
+        return q
+    q[:] = minimum
+    rest = n_total - k * minimum
+    total_w = w.sum()
+    share = (w / total_w * rest) if total_w > 0 else np.full(k, rest / k)
+    base = np.floor(share + 1e-12).astype(np.int64)
+    q += base
+    left = rest - int(base.sum())
+    frac = share - base
+    extra = np.lexsort((np.arange(k), -frac))[:left]
+    q[extra] += 1
+    return q
+
+
+def link_quota(weights: np.ndarray, in_use: np.ndarray, n_rb: int) -> np.ndarray:
+    """(M, 2) RB quotas for the links in use, ∝ weights (M, 2), each in-use link ≥ 1 RB.
+
+    Links are ordered V2I of every vehicle first, then G2A, for tie-breaks.
+    """
+    flat_use = np.concatenate([in_use[:, V2I], in_use[:, G2A]])
+    flat_w = np.concatenate([weights[:, V2I], weights[:, G2A]])
+    q = np.zeros(flat_use.size, dtype=np.int64)
+    idx = np.flatnonzero(flat_use)
+    q[idx] = proportional_quota(flat_w[idx], n_rb)
+    m = in_use.shape[0]
+    return np.stack([q[:m], q[m:]], axis=1)
+
+
+def assign_rbs(quota: np.ndarray, gain_db: np.ndarray) -> np.ndarray:
+    """(N_RB,) owner of every RB: greedy by channel gain, one RB per link per round.
+
+    In each round the links that still need RBs (larger remaining quota first, ties by
+    link code) each take their best free RB.
+    """
+    n_rb = gain_db.shape[2]
+    rb_link = np.full(n_rb, -1, dtype=np.int64)
+    remaining = quota.reshape(-1).astype(np.int64).copy()       # code = 2 m + link
+    if remaining.sum() == 0:
+        return rb_link
+    g = gain_db.reshape(-1, n_rb)
+    free = np.ones(n_rb, bool)
+    while free.any() and (remaining > 0).any():
+        need = np.flatnonzero(remaining > 0)
+        need = need[np.lexsort((need, -remaining[need]))]
+        for code in need:
+            if not free.any():
+                break
+            row = np.where(free, g[code], -np.inf)
+            r = int(np.argmax(row))
+            rb_link[r] = code
+            free[r] = False
+            remaining[code] -= 1
+    return rb_link
+
+
+def allocation_from_quota(quota: np.ndarray, power_dbm: np.ndarray, links: Links) -> Allocation:
+    return Allocation(rb_link=assign_rbs(quota, links.gain_db), power_dbm=np.asarray(power_dbm, float))
+
+
+# ---------------------------------------------------------------- learned priorities (DDPG, §III-B-1)
+def mean_gain_db(links: Links) -> np.ndarray:
+    """(M, 2) channel quality of every link: its per-RB gain over noise at 0 dBm, averaged
+    in dB over the N_RB blocks (``links.gain_db``; a missing G2A link stays at NO_LINK_DB)."""
+    return links.gain_db.mean(axis=2)
+
+
+def spectral_split(quality_db: np.ndarray, power_dbm: np.ndarray | float, in_use: np.ndarray) -> np.ndarray:
+    """(M, 2) split φ of each vehicle's priority over its links in use, Σ_link φ = 1.
+
+    φ ∝ the link's spectral efficiency on one RB at power P, log2(1 + 10^((P + Q̄)/10))
+    (eq. V2I_rate): the better link gets the larger part of the vehicle's quota.  Links not
+    in use get 0; a vehicle with one link gives it all.  The DDPG mapping evaluates it at
+    P_max, so that the split depends on the channels only, not on the power action.
+    """
+    snr_db = np.clip(np.asarray(power_dbm, float) + quality_db, -60.0, 200.0)
+    se = np.log2(1.0 + 10.0 ** (snr_db / 10.0))
+    se = np.where(in_use, np.maximum(se, 1e-9), 0.0)
+    tot = se.sum(axis=1, keepdims=True)
+    return np.divide(se, tot, out=np.zeros_like(se), where=tot > 0)
+
+
+def priority_quota(r_f: np.ndarray, split: np.ndarray, in_use: np.ndarray, n_rb: int) -> np.ndarray:
+    """(M, 2) RB quotas from priorities r_f (M,) (eq. 7): link weight w = r_f · φ.
+
+    Quotas are the largest-remainder proportions of w over the ``n_rb`` RBs, every link in
+    use ≥ 1 RB (``link_quota``).  With more links in use than RBs, the ``n_rb`` links of
+    largest weight get one RB each and the rest none (ties: V2I before G2A, lower vehicle
+    index first), so the priorities decide who is served.
+    """
+    w = np.asarray(r_f, float)[:, None] * split
+    return link_quota(w, in_use, n_rb)
+
+
+def assign_rbs_fast(quota: np.ndarray, gain_db: np.ndarray) -> np.ndarray:
+    """Same result as ``assign_rbs`` (greedy by gain, one RB per link per round, links ordered
+    by larger quota then lower code), with every link's RB preference order sorted once.
+
+    In ``assign_rbs`` every link that picks in a round loses one unit of remaining quota, so
+    the round order is the initial order (−quota, code) restricted to links still needing
+    RBs; a link's pick is its best RB that is still free.
+    """
+    n_rb = gain_db.shape[2]
+    rb_link = np.full(n_rb, -1, dtype=np.int64)
+    flat = quota.reshape(-1).astype(np.int64)
+    codes = np.flatnonzero(flat > 0)
+    if codes.size == 0:
+        return rb_link
+    codes = codes[np.lexsort((codes, -flat[codes]))]
+    g = gain_db.reshape(-1, n_rb)[codes]
+    prefs = np.argsort(-g, axis=1, kind="stable").tolist()   # ties → lower RB index, as argmax
+    remaining = flat[codes].tolist()
+    ptr = [0] * len(prefs)
+    free = [True] * n_rb
+    owner = [-1] * n_rb
+    left = n_rb
+    active = list(range(len(prefs)))
+    code_list = codes.tolist()
+    while left and active:
+        nxt = []
+        for k in active:
+            if not left:
+                break
+            pk, p = prefs[k], ptr[k]
+            while not free[pk[p]]:
+                p += 1
+            r = pk[p]
+            ptr[k] = p + 1
+            free[r] = False
+            owner[r] = code_list[k]
+            left -= 1
+            remaining[k] -= 1
+            if remaining[k] > 0:
+                nxt.append(k)
+        active = nxt
+    rb_link[:] = owner
+    return rb_link
+
+
+def compute_share(size_mb: np.ndarray, links: Links, cap_bs_mb: float, cap_uav_mb: float) -> np.ndarray:
+    """(M, 2) fair compute share (Mb per Mb of load) of the node behind each link: the BS's
+    capacity f_I Δt / c over the slot's total load, the UAV's f_u Δt / c over the load of the
+    vehicles associated with it (eqs. 25–26); 0 where a vehicle has no UAV."""
+    size = np.asarray(size_mb, float)
+    assoc = links.assoc
+    has = assoc >= 0
+    share = np.zeros((size.shape[0], 2))
+    share[:, V2I] = cap_bs_mb / max(float(size[size > 0].sum()), 1e-9)
+    if has.any():
+        d_u = np.bincount(assoc[has], weights=size[has], minlength=int(assoc.max()) + 1)
+        share[has, G2A] = cap_uav_mb / np.maximum(d_u[assoc[has]], 1e-9)
+    return share
+
+
+def link_split(quality_db: np.ndarray, power_dbm: np.ndarray | float, in_use: np.ndarray,
+               share: np.ndarray) -> np.ndarray:
+    """(M, 2) split φ of each vehicle's priority over its links in use, Σ_link φ = 1:
+    φ ∝ spectral efficiency on one RB (``spectral_split``) × the compute share of the node
+    behind the link (``compute_share``).  A link's RBs are worth the bits it carries and the
+    computing they reach: a vehicle whose UAV is lightly loaded gets more of its part on G2A,
+    which leaves the shared BS to the vehicles without a UAV."""
+    w = spectral_split(quality_db, power_dbm, in_use) * np.where(in_use, share, 0.0)
+    tot = w.sum(axis=1, keepdims=True)
+    return np.divide(w, tot, out=np.zeros_like(w), where=tot > 0)
+
+
+def priority_allocation(r_f: np.ndarray, power_dbm: np.ndarray, size_mb: np.ndarray, links: Links,
+                        n_rb: int, split: np.ndarray) -> Allocation:
+    """Priorities r_f (M,) and powers (M, 2) dBm → an Allocation: quotas by ``priority_quota``
+    with the split φ (M, 2) of each vehicle's part (``link_split``), RB indices greedily by
+    gain (``assign_rbs_fast``)."""
+    use = links_in_use(size_mb, links)
+    quota = priority_quota(r_f, split, use, n_rb)
+    return Allocation(rb_link=assign_rbs_fast(quota, links.gain_db), power_dbm=np.asarray(power_dbm, float))

@@ -1,0 +1,6 @@
+"""Resource policies by CLI name (``--resources``), side by side in this package."""
+
+POLICIES: dict[str, str] = {
+    "static": "edgesched.resources.static:StaticResources",
+    "ddpg": "edgesched.resources.ddpg:make_stage",
+}
