@@ -33,10 +33,16 @@ import numpy as np
 
 from edgesched.apps.playback import Playback, PlaybackOptions
 from edgesched.core.config import load, resolve_path
-from edgesched.io.bus import BusOptions, free_tcp_port
+from edgesched.io.bus import BusOptions
 from edgesched.io.trace import read_json_mcap
 
 EXE = str(Path(sys.executable).with_name("edgesched"))
+
+
+def free_tcp_port(host: str = "127.0.0.1") -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
 
 
 def _wait_ready(sock: socket.socket, proc: subprocess.Popen, timeout: float) -> None:

@@ -25,8 +25,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from edgesched import pipeline as stages
 from edgesched.apps.replay import run_replay
-from edgesched.core import contracts as stages
 from edgesched.core.config import Config, load
 from edgesched.core.contracts import StageChoice
 from edgesched.macro.facts import slot_facts
@@ -42,7 +42,7 @@ class Recorder:
 
     def __init__(self, cfg: Config) -> None:
         self.cfg = cfg
-        self.inner = stages.build("macro", "none", cfg)
+        self.inner = stages.build_stage("macro", "none", cfg)
         self.inputs: list[Any] = []
 
     def adjust(self, inp):

@@ -16,8 +16,8 @@ import sys
 import time
 from pathlib import Path
 
+from edgesched import pipeline as stages
 from edgesched.apps.replay import run_replay
-from edgesched.core import contracts as stages
 from edgesched.core.config import load
 from edgesched.core.contracts import StageChoice
 

@@ -73,7 +73,8 @@ def metrics(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Link
     act = out.active
     n_act = int(act.sum())
     lat = {k: float(v) for k, v in timings.items() if k != "lp_solves"}
-    lat.update({f"macro_{k}": float(v) for k, v in macro.timings_ms.items()})
+    # the macro stage's own parts (LLM: restore, prompt_eval, decode …); its total is ``macro``
+    lat.update({f"macro.{k}": float(v) for k, v in macro.timings_ms.items() if k not in ("total", "macro_total")})
     return {
         "slot": int(inp.slot),
         "tasks": n_act,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import queue
@@ -9,6 +10,7 @@ import time
 
 import pytest
 import zenoh
+from helpers import bound_sockets, free_tcp_port, is_loopback
 
 from edgesched.core.config import Config
 from edgesched.io.bus import (
@@ -16,11 +18,8 @@ from edgesched.io.bus import (
     BusOptions,
     Keys,
     Publishers,
-    bound_sockets,
     check_encoding,
     decode_sample,
-    free_tcp_port,
-    is_loopback,
     open_session,
     topic_for_key,
     zenoh_config,
@@ -104,13 +103,16 @@ def test_a_zenoh_config_file_is_respected_where_it_speaks(tmp_path):
 
 def test_the_default_daemon_session_listens_on_loopback_only():
     before = {(s["proto"], s["local"]) for s in bound_sockets(os.getpid())}
+    bus, where = BUS, "127.0.0.1:7447"
     try:
-        session = open_session(BusOptions(), BUS, "daemon")   # bus.listen: tcp/127.0.0.1:7447
-    except BusError as exc:
-        pytest.skip(f"default port busy: {exc}")
+        session = open_session(BusOptions(), bus, "daemon")   # bus.listen: tcp/127.0.0.1:7447
+    except BusError:                                         # default port busy: the same defaults on another port
+        where = f"127.0.0.1:{free_tcp_port()}"
+        bus = dataclasses.replace(BUS, listen=[f"tcp/{where}"])
+        session = open_session(BusOptions(), bus, "daemon")
     try:
         new = [s for s in bound_sockets(os.getpid()) if (s["proto"], s["local"]) not in before]
-        assert {"proto": "tcp", "local": "127.0.0.1:7447"} in new
+        assert {"proto": "tcp", "local": where} in new
         assert new and all(is_loopback(s["local"]) for s in new), new
         assert not [s for s in new if s["proto"].startswith("udp")]      # no scouting socket
     finally:

@@ -48,11 +48,45 @@ def test_tiny_training_is_deterministic_and_writes_outputs(tiny_trace, tmp_path)
 
 
 @pytest.mark.parametrize("target", ["global", "vehicle"])
-def test_training_with_discount_uses_target_networks(tiny_trace, tmp_path, target):
-    cfg = load(None, SMALL + ["resources.gamma=0.5", f"resources.critic_target={target}"])
-    meta = train("ddpg", cfg, [tiny_trace], episodes=2, seed=1, out=tmp_path / "g.pt", trajectory="hover")
-    assert meta["curve"][-1]["updates"] > 0
-    assert all(torch.isfinite(p).all() for p in load_actor(cfg, tmp_path / "g.pt")[0].parameters())
+def test_with_a_discount_the_critic_target_comes_from_the_target_networks(target):
+    """y = r + γ Q'(s', μ'(s')): with γ > 0 a change of the *target* critic changes the critic's
+    update (and with γ = 0 it does not); after the step the targets move by τ toward the
+    online networks, θ' ← τθ + (1 − τ)θ'."""
+    import copy
+
+    import numpy as np
+
+    from edgesched.resources.ddpg import features as feat
+    from edgesched.resources.ddpg.learner import Ddpg
+
+    def stepped(gamma: float, perturb: bool):
+        cfg = load(None, SMALL + [f"resources.gamma={gamma}", f"resources.critic_target={target}",
+                                  "resources.reward_baseline=none"])
+        algo = Ddpg(cfg, seed=3)
+        gen = np.random.default_rng(0)
+        for k in range(8):
+            m = 6
+            x = gen.normal(size=(m, feat.N_FEATURES)).astype(np.float32)
+            algo.buffer.push(x=x, a=gen.random((m, 2)).astype(np.float32), mask=np.ones(m, np.float32),
+                             cost=gen.random(m).astype(np.float32), x2=x + 0.1, mask2=np.ones(m, np.float32),
+                             r=-float(gen.random()), base=np.nan, done=0.0, slot=k)
+        if perturb:
+            with torch.no_grad():
+                for p in algo.critic_t.parameters():
+                    p.add_(0.5)
+        before_t = copy.deepcopy(algo.critic_t.state_dict())
+        algo.update()
+        return algo, before_t
+
+    for gamma, differs in ((0.5, True), (0.0, False)):
+        a, _ = stepped(gamma, perturb=False)
+        b, _ = stepped(gamma, perturb=True)
+        same = all(torch.equal(p, q) for p, q in zip(a.critic.parameters(), b.critic.parameters()))
+        assert same != differs, f"gamma={gamma}: target critic {'ignored' if same else 'used'}"
+    algo, before_t = stepped(0.5, perturb=True)
+    tau = algo.cfg.resources.tau
+    for name, p in algo.critic.state_dict().items():
+        assert torch.allclose(algo.critic_t.state_dict()[name], tau * p + (1 - tau) * before_t[name], atol=1e-6)
 
 
 def test_training_with_validation_keeps_the_best_weights(tiny_trace, tmp_path):

@@ -109,3 +109,23 @@ def test_shipped_checkpoint_loads_through_the_registry():
     prob = problem(50, gen)
     g = stage.solve(prob, np.zeros((50, 2))).gamma
     assert np.allclose(g.sum(axis=1), 1.0)
+
+
+def test_the_shipped_policy_beats_random_weights_on_a_generated_trace():
+    """On generated slots nobody trained on, the shipped actor's executed (FIFO) objective
+    is lower than that of actors with random weights, through the whole pipeline."""
+    from edgesched.core.contracts import StageChoice
+    from edgesched.core.types import SlotInput
+    from edgesched.io.generate import generate_slots
+    from edgesched.pipeline import Pipeline
+
+    slots = [SlotInput(k, t, v, tk, f) for k, t, v, tk, f in generate_slots(CFG, 12, 50, 5, [40.0], 778)]
+    choice = StageChoice(trajectory="hover", resources="static", offload="maddpg", macro="none")
+
+    def objective(stage) -> float:
+        p = Pipeline(CFG, choice, seed=0, built={"offload": stage})
+        return float(np.mean([p.run_slot(s).metrics["objective"] for s in slots]))
+
+    shipped = objective(build("offload", "maddpg", CFG))
+    random = [objective(MaddpgOffload(CFG, actor=Maddpg(CFG, seed=s).actor)) for s in range(3)]
+    assert shipped < 0.9 * min(random), (shipped, random)

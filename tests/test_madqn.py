@@ -159,3 +159,15 @@ def test_shipped_checkpoint_loads_through_the_registry():
     pos, veh, size = _random_scene(gen)
     assert stage.plan(_inp(pos, veh, size)).pos.shape == (5, 3)
     assert fixed.plan(_inp(pos, veh, size)).pos.shape == (5, 3)
+
+
+def test_the_shipped_policy_beats_random_weights_on_a_generated_trace():
+    """What training bought: on generated slots nobody trained on, the shipped network's
+    mean R_t beats networks of random weights (an untrained checkpoint would fail this)."""
+    from edgesched.eval.trajectory import run_policy, synthetic_scenario
+
+    scenario = synthetic_scenario(CFG, 40, seed=777, loads=[40.0])
+    shipped = run_policy(build("trajectory", "madqn", CFG), scenario, CFG).summary(skip=5)["r_t_mean"]
+    random = [run_policy(MadqnTrajectory(CFG, q=Madqn(CFG, seed=s).q), scenario, CFG).summary(skip=5)["r_t_mean"]
+              for s in range(3)]
+    assert shipped > max(random) + 1.0, (shipped, random)

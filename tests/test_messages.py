@@ -6,6 +6,7 @@ import copy
 import json
 import pickle
 
+import fastjsonschema
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -20,7 +21,7 @@ from edgesched.io.schemas import (
     SCHEMA_NAMES,
     InputError,
     dumps,
-    fast_check,
+    fast_validator,
     load_schema,
     parse_message,
     schema_text,
@@ -89,9 +90,9 @@ def test_negative_size_names_slot_and_field_in_one_line():
     parts["tasks"]["tasks"][3]["size_mb"] = -1.0
     e = _raises("tasks", dumps(parts["tasks"]))
     assert (e.kind, e.slot, e.field, e.topic) == ("schema", 17, "tasks[3].size_mb", "tasks")
-    assert str(e) == "input error [schema] slot 17 tasks[3].size_mb: -1.0 is less than the minimum of 0 (topic tasks)"
+    assert str(e) == "input error [schema] slot 17 tasks[3].size_mb: -1.0 must be bigger than or equal to 0 (topic tasks)"
     assert e.to_dict() == {"kind": "schema", "slot": 17, "field": "tasks[3].size_mb",
-                           "message": "-1.0 is less than the minimum of 0", "topic": "tasks"}
+                           "message": "-1.0 must be bigger than or equal to 0", "topic": "tasks"}
 
 
 @pytest.mark.parametrize("literal", ["NaN", "Infinity", "-Infinity", "1e999", "-2.5e400"])
@@ -217,7 +218,12 @@ def test_fast_acceptance_agrees_with_jsonschema(data):
             parent[data.draw(st.text(max_size=3))] = data.draw(_json)
         else:
             parent.append(data.draw(_json))
-    assert fast_check(name)(obj) == validator(name).is_valid(obj)
+    try:
+        fast_validator(name)(obj)
+        fast_ok = True
+    except fastjsonschema.JsonSchemaValueException:
+        fast_ok = False
+    assert fast_ok == validator(name).is_valid(obj)
 
 
 # ------------------------------------------------------------------ conversions

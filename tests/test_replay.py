@@ -113,7 +113,7 @@ def test_bad_messages_are_counted_and_named(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "edgesched.cli", "replay", str(path), "--trajectory", "hover",
                            "--resources", "static", "--macro", "none", "-q", "--summary-json", str(tmp_path / "s.json")],
                           capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 4, proc.stderr            # replayed, but part of the input was bad
     lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("input error")]
     assert len(lines) == 3
     assert "slot 3" in lines[0] and "tasks[2].size_mb" in lines[0]

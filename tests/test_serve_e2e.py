@@ -22,11 +22,12 @@ from pathlib import Path
 
 import pytest
 import zenoh
+from helpers import bound_sockets, free_tcp_port
 
 from edgesched.apps.replay import run_replay
 from edgesched.core.config import Config, load, repo_root, resolve_path
 from edgesched.core.contracts import StageChoice
-from edgesched.io.bus import BusOptions, Keys, bound_sockets, free_tcp_port, open_session, query_status
+from edgesched.io.bus import BusOptions, Keys, open_session, query_status
 from edgesched.io.messages import slot_inputs_equal
 from edgesched.io.schemas import InputError, dumps, parse_message
 from edgesched.io.trace import iter_slots, read_json_mcap
@@ -43,21 +44,21 @@ EXE = [str(_exe)] if _exe.exists() else [sys.executable, "-c", "from edgesched.c
 @pytest.fixture(scope="module")
 def trace(tmp_path_factory) -> str:
     p = repo_root() / "traces" / "dense.mcap"
-    if p.is_file():
-        return str(p)
-    from edgesched.io.generate import generate_trace
-    out = tmp_path_factory.mktemp("trace") / "t.mcap"
-    generate_trace(str(out), Config(), 40, 50, 5, [40.0, 45.0, 50.0], 11)
-    return str(out)
+    assert p.is_file(), f"{p} is missing"
+    return str(p)
 
 
-# The LLM case runs on its token budget alone (as replay does): the serve-mode wall-clock
-# budget is lifted through the config, on both sides, so the config hash matches too.
+# Byte identity must not depend on the machine's load: no wall-clock budget may decide.
+# Lock-step playback publishes every part of a slot, so a slot is never run incomplete — the
+# assembly deadline is lifted so that a loaded machine cannot make a part "late"; the LLM runs
+# on its token budget alone (as replay does).  Both sides get the same overrides, so the
+# config hash matches too.
+NO_WALL_CLOCK = ("bus.slot_deadline_ms=600000",)
 LLM_TOKEN_BUDGET_ONLY = ("llm.wall_budget_ms=3600000",)
 
 
 def overrides(stages: tuple[str, str, str]) -> tuple[str, ...]:
-    return LLM_TOKEN_BUDGET_ONLY if stages[2] == "llm" else ()
+    return NO_WALL_CLOCK + (LLM_TOKEN_BUDGET_ONLY if stages[2] == "llm" else ())
 
 
 def stage_args(stages: tuple[str, str, str]) -> list[str]:
@@ -175,16 +176,12 @@ def ready(notify: Notify, procs: Procs, name: str) -> None:
         raise AssertionError(f"{name} never got ready:\n{procs.log(name)}") from None
 
 
-_HAVE_DDPG = resolve_path(Config().resources.checkpoint).is_file()
-
-
 @pytest.mark.parametrize("stages", [
     FAST,
-    pytest.param(("socp", "ddpg", "heuristic"),
-                 marks=pytest.mark.skipif(not _HAVE_DDPG, reason="no DDPG checkpoint (edgesched train)")),
-    # the default stages, the real bundled model on its token budget (≈ 2–3 s per slot here)
-    pytest.param(("socp", "ddpg", "llm"),
-                 marks=pytest.mark.skipif(not _HAVE_DDPG, reason="no DDPG checkpoint (edgesched train)")),
+    ("socp", "ddpg", "heuristic"),
+    # the default stages, the real bundled model on its token budget only (no wall-clock budget:
+    # its decisions, hence the assignments, do not depend on the machine's load)
+    pytest.param(("socp", "ddpg", "llm"), marks=pytest.mark.slow),
 ], ids=lambda s: "+".join(s))
 def test_serve_and_replay_publish_over_an_embedded_peer(trace, procs, tmp_path, stages):
     port = free_tcp_port()
@@ -405,7 +402,7 @@ def test_record_captures_the_bus_as_a_replayable_trace(trace, procs, tmp_path):
         assert a.slot == b.slot and (a.vehicles.ids == b.vehicles.ids).all()
         assert (a.tasks.size_mb == b.tasks.size_mb).all() and (a.vehicles.pos == b.vehicles.pos).all()
     out = tmp_path / "rereplay.mcap"
-    run_replay(rec_path, load(None), StageChoice(*FAST[:2], macro=FAST[2]), slots=n, out=out,
+    run_replay(rec_path, load(None, list(overrides(FAST))), StageChoice(*FAST[:2], macro=FAST[2]), slots=n, out=out,
                stage_options={"resources": {"learn": False, "seed": 0}, "macro": {"mode": "replay"}})
     assert assignments(out) == list(ref)
     notify.close()

@@ -4,15 +4,17 @@ from __future__ import annotations
 
 import json
 import shlex
+import os
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from helpers import is_loopback
 
 from edgesched.core.config import Config, load, repo_root
-from edgesched.io.bus import BusOptions, is_loopback, zenoh_config
+from edgesched.io.bus import BusOptions, zenoh_config
 
 UNIT = repo_root() / "systemd" / "edgesched.service"
 TOML = repo_root() / "systemd" / "edgesched.toml"
@@ -44,8 +46,10 @@ def test_unit_has_the_service_contract():
     assert int(one["TimeoutStopSec"]) > int(Config().bus.slot_deadline_ms / 1000) + 1
 
 
-@pytest.mark.skipif(not shutil.which("systemd-analyze"), reason="systemd-analyze not installed")
+@pytest.mark.skipif(not shutil.which("systemd-analyze") and not os.environ.get("EDGESCHED_CI"),
+                    reason="systemd-analyze not installed (.ci/run installs it and sets EDGESCHED_CI, so CI never skips)")
 def test_systemd_analyze_verify(tmp_path):
+    assert shutil.which("systemd-analyze"), "systemd-analyze is missing on CI"
     assert VENV_EXE.exists()
     text = UNIT.read_text()
     exe = directives(text)["ExecStart"][0].split()[0]

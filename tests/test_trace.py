@@ -465,8 +465,7 @@ HELD_OUT = {"dense": dict(slots=300, vehicles=50, uavs=5, loads=[40.0, 45.0, 50.
 @pytest.mark.parametrize("name", sorted(HELD_OUT))
 def test_held_out_traces_are_what_they_claim(name):
     path = ROOT / "traces" / f"{name}.mcap"
-    if not path.exists():
-        pytest.skip(f"{path} not generated")
+    assert path.is_file(), f"{path} is missing: `edgesched trace generate` writes it (see README)"
     kw = HELD_OUT[name]
     assert path.stat().st_size < 5 * 1024 * 1024
     d = trace_info(path)
@@ -481,8 +480,7 @@ def test_held_out_traces_are_what_they_claim(name):
 def test_dense_trace_regenerates_identically(tmp_path):
     """The committed dense trace is what the generator makes today (messages byte for byte)."""
     path = ROOT / "traces" / "dense.mcap"
-    if not path.exists():
-        pytest.skip("traces/dense.mcap not generated")
+    assert path.is_file(), "traces/dense.mcap is missing"
     cfg = config_from_metadata(read_metadata(path)) or load()   # recorded config, else today's defaults
     again = tmp_path / "dense.mcap"
     generate_trace(again, cfg, progress=False, **HELD_OUT["dense"])

@@ -43,8 +43,6 @@ from __future__ import annotations
 import os
 import queue
 import signal
-import socket
-import sys
 import threading
 import time
 from collections import Counter, OrderedDict
@@ -57,6 +55,7 @@ import structlog
 import zenoh
 
 from edgesched import __version__
+from edgesched.apps.system import configure_logging, sd_notify, watchdog_interval_s
 from edgesched.core.config import Config, config_hash
 from edgesched.core.contracts import StageChoice
 from edgesched.core.types import SlotInput
@@ -76,58 +75,6 @@ from edgesched.pipeline import Pipeline, SlotResult
 
 _STOP = object()
 STATUS_SCHEMA = "edgesched.Status"   # documented in README (no schema file: an output only)
-
-
-# ------------------------------------------------------------------ systemd notify
-def sd_notify(state: str, env: Mapping[str, str] | None = None) -> bool:
-    """Send ``state`` (e.g. ``"READY=1"``) to ``$NOTIFY_SOCKET``; False when not under systemd.
-
-    A socket path starting with ``@`` is in the abstract namespace.  Non-blocking: a full
-    receive queue drops the message (returns False) instead of stalling the caller."""
-    env = os.environ if env is None else env
-    addr = env.get("NOTIFY_SOCKET", "")
-    if not addr:
-        return False
-    if addr[0] == "@":
-        addr = "\0" + addr[1:]
-    elif addr[0] != "/":
-        return False  # vsock etc.: not supported
-    try:
-        with socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM | socket.SOCK_CLOEXEC) as s:
-            s.setblocking(False)      # never stall the slot loop on a reader that does not read
-            s.connect(addr)
-            s.send(state.encode("utf-8"))
-        return True
-    except OSError:                   # incl. BlockingIOError: the receiver's queue is full
-        return False
-
-
-def watchdog_interval_s(env: Mapping[str, str] | None = None) -> float | None:
-    """Half of ``$WATCHDOG_USEC`` in seconds (None when no watchdog is asked for us)."""
-    env = os.environ if env is None else env
-    usec = env.get("WATCHDOG_USEC")
-    pid = env.get("WATCHDOG_PID")
-    if not usec or (pid and pid.isdigit() and int(pid) != os.getpid()):
-        return None
-    try:
-        v = int(usec)
-    except ValueError:
-        return None
-    return v / 2e6 if v > 0 else None
-
-
-# ------------------------------------------------------------------ logging
-def configure_logging(level: str = "info", stream: Any = None) -> None:
-    """structlog JSON lines on stderr (journald captures them under systemd)."""
-    import logging
-
-    structlog.configure(
-        processors=[structlog.contextvars.merge_contextvars, structlog.processors.add_log_level,
-                    structlog.processors.TimeStamper(fmt="iso", utc=True),
-                    structlog.processors.format_exc_info, structlog.processors.JSONRenderer(sort_keys=True)],
-        wrapper_class=structlog.make_filtering_bound_logger(getattr(logging, level.upper(), logging.INFO)),
-        logger_factory=structlog.PrintLoggerFactory(file=stream or sys.stderr),
-        cache_logger_on_first_use=False)
 
 
 # ------------------------------------------------------------------ slot assembly

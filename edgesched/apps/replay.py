@@ -27,7 +27,9 @@ def slot_line(res: SlotResult) -> str:
     lat = m["latency_ms"]
     macro = ""
     if m.get("macro_called"):
-        macro = f" | macro {'kept' if m['macro_kept'] else 'dropped'} {m['checker']['accepted']}+/{m['checker']['rejected']}-"
+        c = m["checker"]
+        macro = (f" | macro {c['accepted']} accepted, {c['rejected']} rejected, "
+                 f"{'kept' if m['macro_kept'] else 'not kept'}")
     return (f"slot {res.slot:4d} | tasks {m['tasks']:3d} | success {m['success_rate']:.3f} | "
             f"delay {m['mean_delay_s']:.3f} s | obj {m['objective']:8.3f} | covered {m['covered_vehicles']:3d} | "
             f"{lat['slot']:7.1f} ms{macro}")

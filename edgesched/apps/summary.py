@@ -60,10 +60,9 @@ class Summary:
                     lat.setdefault("trajectory_stage", []).append(v)
                 elif k == "lp":
                     lat.setdefault("lp_stage", []).append(v)
-                elif k == "macro":
-                    if m.get("macro_called"):
-                        lat.setdefault("macro", []).append(v)
-                    lat.setdefault("macro_stage", []).append(v)
+                elif k == "macro" or k.startswith("macro."):
+                    if m.get("macro_called"):            # the slots where the macro stage decided
+                        lat.setdefault(k, []).append(v)
                 else:
                     lat.setdefault(k, []).append(v)
             lat.setdefault("trajectory", []).extend(m.get("trajectory_solve_ms", []))

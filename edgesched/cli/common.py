@@ -11,6 +11,20 @@ from edgesched.core.config import Config, ConfigError, load
 from edgesched.core.contracts import StageError
 from edgesched.pipeline import DEFAULTS, REGISTRIES
 
+# Exit codes of the commands (an interface: scripts and CI read them).
+EXIT_OK = 0
+EXIT_FAILURE = 1        # a stage or the bus failed (a clear one-line error is printed)
+EXIT_USAGE = 2          # bad options or config values (click's usage errors)
+EXIT_INPUT = 3          # the input could not be used: nothing was replayed (missing, not MCAP, all damaged)
+EXIT_PARTIAL = 4        # the run finished, but part of the input was damaged or invalid (counted)
+
+
+def input_exit_code(slots_done: int, input_errors: int) -> int:
+    """EXIT_INPUT when nothing ran, EXIT_PARTIAL when some input was bad, else EXIT_OK."""
+    if slots_done == 0:
+        return EXIT_INPUT
+    return EXIT_PARTIAL if input_errors else EXIT_OK
+
 
 def config_options(fn: Callable[..., Any]) -> Callable[..., Any]:
     """``--config FILE`` and repeatable ``--set section.key=value``."""

@@ -8,7 +8,7 @@ import sys
 import click
 
 from edgesched.apps.summary import format_table
-from edgesched.cli.common import cli_errors, config_options, load_config, stage_options
+from edgesched.cli.common import EXIT_INPUT, cli_errors, config_options, input_exit_code, load_config, stage_options
 from edgesched.cli.serve import bus_options, make_bus_options
 from edgesched.core.contracts import StageChoice
 
@@ -17,7 +17,7 @@ from edgesched.core.contracts import StageChoice
 @click.argument("trace", type=click.Path(dir_okay=False))
 @config_options
 @stage_options
-@click.option("--slots", type=int, default=None, help="Replay only the first N slots.")
+@click.option("--slots", type=click.IntRange(min=1), default=None, help="Replay only the first N slots (N >= 1).")
 @click.option("--out", "out", type=click.Path(dir_okay=False), default=None,
               help="Results MCAP (channels `assignments` and `metrics`); with --publish: those received.")
 @click.option("--summary-json", type=click.Path(dir_okay=False), default=None, help="Write the summary as JSON.")
@@ -45,16 +45,22 @@ def replay(trace: str, config_path: str | None, overrides: tuple[str, ...], traj
            zenoh_config: str | None, multicast_scouting: bool | None) -> None:
     """Play TRACE (an MCAP file) slot by slot through the scheduler, in-process.
 
-    Prints one line per slot and the paper's metrics at the end.  With --publish, plays TRACE
-    onto the bus instead (like `ros2 bag play`), simulating the UAVs from the daemon's
-    trajectory commands, and writes the assignments it receives to --out.
+    Prints one line per slot and the paper's metrics at the end (stdout; logs go to stderr).
+    With --publish, plays TRACE onto the bus instead (like `ros2 bag play`), simulating the
+    UAVs from the daemon's trajectory commands, and writes the assignments it receives to --out.
+
+    Exit status: 0 all input replayed; 3 nothing could be replayed (missing, not MCAP, damaged
+    beyond use); 4 replayed, but part of the input was damaged or invalid (counted in the
+    summary); 2 usage error; 1 a stage failed.
     """
     cfg = load_config(config_path, overrides)
     if publish:
         return _publish(trace, cfg, slots, out, summary_json, quiet, rate, fast, loop, timeout_s, wait_s, uavs_mode,
                         make_bus_options(mode, connect, listen, zenoh_config, multicast_scouting))
     from edgesched.apps.replay import run_replay, slot_line
+    from edgesched.apps.system import configure_logging
 
+    configure_logging("warning" if quiet else "info")        # logs: JSON lines on stderr
     choice = StageChoice(trajectory=trajectory, resources=resources, offload=offload, macro=macro)
     options = {"resources": {"learn": learn, "seed": seed}, "macro": {"mode": "replay"}}
 
@@ -69,17 +75,25 @@ def replay(trace: str, config_path: str | None, overrides: tuple[str, ...], traj
         summary = run_replay(trace, cfg, choice, seed=seed, slots=slots, out=out, summary_json=summary_json,
                              on_slot=on_slot, on_error=on_error, stage_options=options)
     except FileNotFoundError as exc:
-        raise click.ClickException(str(exc)) from exc
+        click.echo(f"Error: {exc}", err=True)
+        sys.exit(EXIT_INPUT)
     click.echo(f"\nedgesched replay {trace}  [{choice.trajectory} + {choice.resources} + {choice.macro} + {choice.offload}, seed {seed}]")
     click.echo(format_table(summary))
     sys.stdout.flush()
+    code = input_exit_code(summary["slots"], summary["input_errors"])
+    if code == EXIT_INPUT:
+        click.echo(f"Error: no slot of {trace} could be replayed ({summary['input_errors']} input error(s))", err=True)
+    elif code:
+        click.echo(f"warning: {summary['input_errors']} input error(s) in {trace}; the slots around them were replayed",
+                   err=True)
+    sys.exit(code)
 
 
 def _publish(trace, cfg, slots, out, summary_json, quiet, rate, fast, loop, timeout_s, wait_s, uavs_mode, bus) -> None:
     import signal
 
-    from edgesched.apps.daemon import configure_logging
     from edgesched.apps.playback import Playback, PlaybackOptions
+    from edgesched.apps.system import configure_logging
     from edgesched.io.bus import BusError
 
     configure_logging("warning")

@@ -109,7 +109,7 @@ def router(config_path: str | None, overrides: tuple[str, ...], listen: tuple[st
 
     import structlog
 
-    from edgesched.apps.daemon import configure_logging, sd_notify
+    from edgesched.apps.system import configure_logging, sd_notify
     from edgesched.io.bus import BusError, configured_endpoints, open_session
     from edgesched.io.bus import zenoh_config as make_conf
 

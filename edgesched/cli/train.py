@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 import click
 
 from edgesched.cli.common import cli_errors, config_options, load_config
+from edgesched.pipeline import REGISTRIES
 
 
 def _agents() -> list[str]:
@@ -20,11 +22,15 @@ def _agents() -> list[str]:
               help="Training trace (repeatable; used round-robin).  Never the held-out traces/dense|sparse.mcap.")
 @click.option("--episodes", type=click.IntRange(min=1), default=100, show_default=True, help="Passes over a trace.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Network init, exploration noise, mini-batches, channels.")
-@click.option("-o", "--output", "out", type=click.Path(dir_okay=False), default="models/ddpg_actor.pt", show_default=True,
-              help="Checkpoint to write (metadata .json and curve .png next to it).")
+@click.option("-o", "--output", "out", type=click.Path(dir_okay=False), default=None,
+              help="Checkpoint to write (metadata .json and curve .png next to it)  [default: runs/<agent>-seed<S>.pt]. "
+                   "An existing file is kept unless --overwrite.")
+@click.option("--overwrite", is_flag=True, help="Replace an existing checkpoint (e.g. a shipped one under models/).")
 @click.option("--agent", type=click.Choice(_agents()), default="ddpg", show_default=True, help="Learned agent.")
-@click.option("--trajectory", default=None, help="Trajectory stage during training  [default: resources.train_trajectory]")
-@click.option("--macro", default=None, help="Macro stage during training  [default: resources.train_macro]")
+@click.option("--trajectory", type=click.Choice(sorted(REGISTRIES["trajectory"])), default=None,
+              help="Trajectory stage during training  [default: resources.train_trajectory]")
+@click.option("--macro", type=click.Choice(sorted(REGISTRIES["macro"])), default=None,
+              help="Macro stage during training  [default: resources.train_macro]")
 @click.option("--slots", "slots_per_episode", type=click.IntRange(min=1), default=None, help="Use only the first N slots of each trace.")
 @click.option("--eval-trace", type=click.Path(dir_okay=False), default=None,
               help="Validation trace (seed >= 100) for model selection; the best greedy policy is saved.")
@@ -32,7 +38,8 @@ def _agents() -> list[str]:
 @click.option("--progress/--no-progress", default=True, show_default=True)
 @config_options
 @cli_errors
-def train(traces: tuple[str, ...], episodes: int, seed: int, out: str, agent: str, trajectory: str | None,
+def train(traces: tuple[str, ...], episodes: int, seed: int, out: str | None, overwrite: bool, agent: str,
+          trajectory: str | None,
           macro: str | None, slots_per_episode: int | None, eval_trace: str | None, eval_every: int,
           progress: bool, config_path: str | None, overrides: tuple[str, ...]) -> None:
     """Train AGENT's networks on TRACEs through the real pipeline (reward −Ψ_drl, Algorithm 1)."""
@@ -41,6 +48,12 @@ def train(traces: tuple[str, ...], episodes: int, seed: int, out: str, agent: st
     from edgesched.apps.train import train as run_train
 
     cfg = load_config(config_path, overrides)
+    out = out or f"runs/{agent}-seed{seed}.pt"
+    if Path(out).exists() and not overwrite:
+        raise click.UsageError(f"{out} exists; pass --overwrite to replace it (or choose another -o)")
+    for t in traces + ((eval_trace,) if eval_trace else ()):
+        if not Path(t).is_file():
+            raise click.BadParameter(f"{t} not found", param_hint="--trace / --eval-trace")
     bar = tqdm(total=0, unit="slot", desc=f"train {agent}", disable=not progress, file=sys.stderr, dynamic_ncols=True)
     state = {"ema": None}
 

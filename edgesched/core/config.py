@@ -2,7 +2,7 @@
 
 Part A values come from the paper's Table I (``tab:parameters``) and its text; part B
 values are the ones the paper uses but never sets, with the source named in
-``shared/constants.md``.  Every field carries ``metadata["source"]``; ``edgesched config
+``docs/constants.md``.  Every field carries ``metadata["source"]``; ``edgesched config
 show`` prints them all.
 
 A configuration is a tree of frozen dataclasses.  It is loaded from a TOML file whose
@@ -33,9 +33,16 @@ TUNED = "tuned here; see README 'Configuration'"
 IMPL = "implementation choice"
 
 
-def c(default: Any, source: str, unit: str = "", doc: str = "") -> Any:
-    """A config field with its source, unit and a one-line description."""
-    meta = {"source": source, "unit": unit, "doc": doc}
+# Units whose values may be negative (levels in dB, the SOCP's r bound); every other
+# number must be >= 0 unless its field gives ``lo`` (see ``validate``).
+SIGNED_UNITS = {"dB", "dBm", "dBi", "dBm/Hz", "dB/dec", "Mb²"}
+
+
+def c(default: Any, source: str, unit: str = "", doc: str = "", lo: float | None = None, hi: float | None = None,
+      lo_open: bool = False) -> Any:
+    """A config field with its source, unit, a one-line description and its valid range
+    [``lo``, ``hi``] (``lo_open``: lo itself excluded)."""
+    meta = {"source": source, "unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open}
     if isinstance(default, (list, dict)):
         return field(default_factory=lambda d=default: type(d)(d), metadata=meta)
     return field(default=default, metadata=meta)
@@ -54,9 +61,9 @@ class AreaConfig:
 
 @dataclass(frozen=True)
 class FleetConfig:
-    n_vehicles: int = c(50, PAPER, "", "vehicles M")
+    n_vehicles: int = c(50, PAPER, "", "vehicles M", lo=1)
     n_uavs: int = c(5, PAPER, "", "UAVs U")
-    slot_s: float = c(1.0, PAPER, "s", "slot length Δt")
+    slot_s: float = c(1.0, PAPER, "s", "slot length Δt", lo=0, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -71,7 +78,7 @@ class MobilityConfig:
 class TaskConfig:
     sizes_mb: list = c([0.0, 0.5, 1.0, 2.0], PAPER, "Mb", "allowed per-vehicle task sizes")
     load_mb: float = c(40.0, PAPER, "Mb", "total load per slot (sweep 30 … 50)")
-    deadline_s: float = c(1.0, PAPER, "s", "task deadline T_max")
+    deadline_s: float = c(1.0, PAPER, "s", "task deadline T_max", lo=0, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -92,8 +99,8 @@ class UavConfig:
 
 @dataclass(frozen=True)
 class ChannelConfig:
-    bandwidth_hz: float = c(10e6, PAPER, "Hz", "total band B")
-    rb_bandwidth_hz: float = c(180e3, PAPER, "Hz", "RB bandwidth")
+    bandwidth_hz: float = c(10e6, PAPER, "Hz", "total band B", lo=0, lo_open=True)
+    rb_bandwidth_hz: float = c(180e3, PAPER, "Hz", "RB bandwidth", lo=0, lo_open=True)
     v2i_pl_const_db: float = c(128.1, PAPER_TEXT, "dB", "V2I path loss 128.1 + 37.6 log10(d/1 km)")
     v2i_pl_slope_db: float = c(37.6, PAPER_TEXT, "dB/dec", "V2I path loss slope")
     shadow_std_db: float = c(8.0, TR36885, "dB", "V2I shadowing σ")
@@ -122,10 +129,10 @@ class ChannelConfig:
 
 @dataclass(frozen=True)
 class ComputeConfig:
-    f_bs_hz: float = c(9e9, PAPER, "Hz", "BS CPU f_I")
-    f_uav_hz: float = c(5e9, PAPER, "Hz", "UAV CPU f_u")
-    f_vehicle_hz: float = c(0.5e9, PAPER, "Hz", "vehicle OBU CPU f_m")
-    cycles_per_bit: float = c(1000.0, PAPER, "cycles/bit", "c")
+    f_bs_hz: float = c(9e9, PAPER, "Hz", "BS CPU f_I", lo=0, lo_open=True)
+    f_uav_hz: float = c(5e9, PAPER, "Hz", "UAV CPU f_u", lo=0, lo_open=True)
+    f_vehicle_hz: float = c(0.5e9, PAPER, "Hz", "vehicle OBU CPU f_m", lo=0, lo_open=True)
+    cycles_per_bit: float = c(1000.0, PAPER, "cycles/bit", "c", lo=0, lo_open=True)
     kappa: float = c(1e-27, PAPER, "", "effective switched capacitance κ")
 
 
@@ -134,14 +141,14 @@ class FlightConfig:
     """Rotary-wing power (Zeng et al. 2019) in the paper's form, eq. (77777)."""
     p0_w: float = c(79.86, ZENG, "W", "blade profile power P0")
     pi_w: float = c(88.63, ZENG, "W", "induced power in hover P_i")
-    u_tip_mps: float = c(120.0, ZENG, "m/s", "rotor tip speed U_tip")
-    v0_mps: float = c(4.03, ZENG, "m/s", "mean rotor induced velocity v0 (= v_ref)")
+    u_tip_mps: float = c(120.0, ZENG, "m/s", "rotor tip speed U_tip", lo=0, lo_open=True)
+    v0_mps: float = c(4.03, ZENG, "m/s", "mean rotor induced velocity v0 (= v_ref)", lo=0, lo_open=True)
     d0: float = c(0.6, ZENG, "", "fuselage drag ratio")
     rho_kgm3: float = c(1.225, ZENG, "kg/m³", "air density")
     solidity: float = c(0.05, ZENG, "", "rotor solidity s")
     rotor_area_m2: float = c(0.503, ZENG, "m²", "rotor disc area A")
-    weight_n: float = c(20.0, ZENG, "N", "UAV weight W = m g")
-    descent_alpha: float = c(0.3, ASSUME, "", "descent energy recovery α")
+    weight_n: float = c(20.0, ZENG, "N", "UAV weight W = m g", lo=0, lo_open=True)
+    descent_alpha: float = c(0.3, ASSUME, "", "descent energy recovery α", hi=1.0)
     p_anc_w: float = c(10.0, ASSUME, "W", "ancillary power of onboard electronics")
 
     @property
@@ -216,7 +223,7 @@ class ResourceConfig:
     actor_lr: float = c(1e-4, TUNED + " (1e-3 and 3e-4 oscillate: the actor chases critic errors)", "", "actor learning rate")
     critic_lr: float = c(2e-3, IMPL, "", "critic learning rate")
     gamma: float = c(0.0, IMPL + ": slots are independent (no queue carry-over)", "", "discount γ")
-    tau: float = c(0.01, IMPL, "", "soft update τ")
+    tau: float = c(0.01, IMPL, "", "soft update τ", hi=1.0)
     noise_std: float = c(0.15, IMPL, "", "Gaussian exploration noise, per vehicle")
     noise_common_std: float = c(0.1, TUNED + ": the slot-wide effect of power is too weak to learn from per-vehicle noise alone", "",
                                 "Gaussian exploration noise shared by all vehicles of a slot (added to the per-vehicle noise)")
@@ -497,7 +504,32 @@ def load(path: str | Path | None = None, overrides: typing.Iterable[str] = ()) -
     return from_dict(data)
 
 
+def _range_errors(cfg: Config) -> list[str]:
+    """Every number outside its field's range (default: >= 0 for unsigned units)."""
+    bad = []
+    for sec in dataclasses.fields(Config):
+        obj = getattr(cfg, sec.name)
+        for f in dataclasses.fields(obj):
+            v = getattr(obj, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                continue
+            m = f.metadata
+            lo, hi = m.get("lo"), m.get("hi")
+            if lo is None and m.get("unit", "") not in SIGNED_UNITS:
+                lo = 0
+            key = f"{sec.name}.{f.name}"
+            what = f" ({m.get('doc')})" if m.get("doc") else ""
+            if lo is not None and (v <= lo if m.get("lo_open") else v < lo):
+                bad.append(f"{key} = {v!r} must be {'>' if m.get('lo_open') else '>='} {lo}{what}")
+            if hi is not None and v > hi:
+                bad.append(f"{key} = {v!r} must be <= {hi}{what}")
+    return bad
+
+
 def validate(cfg: Config) -> None:
+    bad = _range_errors(cfg)
+    if bad:
+        raise ConfigError("; ".join(bad))
     u, ch = cfg.uav, cfg.channel
     checks = [
         (u.z_min_m < u.z_max_m, "uav.z_min_m must be < uav.z_max_m"),

@@ -94,9 +94,6 @@ class Allocation:
         owned = self.rb_link[self.rb_link >= 0]
         return np.bincount(owned, minlength=2 * n_vehicles).reshape(n_vehicles, 2)
 
-    def rbs_of(self, m: int, link: int) -> np.ndarray:
-        return np.flatnonzero(self.rb_link == 2 * m + link)
-
 
 @dataclass(frozen=True)
 class OffloadSolution:

@@ -62,18 +62,32 @@ def _stats(rows: list[dict[str, Any]], method: str, loads: Sequence[float], key:
 def metric_vs_load(path: Path, rows: list[dict[str, Any]], methods: dict[str, StageChoice], loads: Sequence[float],
                    key: str, ylabel: str, title: str) -> Path:
 
-    fig = Figure(figsize=(6.4, 4.4))
+    n_seeds = max((sum(1 for r in rows if r["method"] == m and float(r["load_mb"]) == float(L))
+                   for m in methods for L in loads), default=0)
+    band = f" (mean ± std over {n_seeds} seeds)" if n_seeds > 1 else f" ({n_seeds} seed)"
+    fig = Figure(figsize=(8.2, 4.4))
     ax = fig.add_subplot(1, 1, 1)
-    for k, m in enumerate(methods):
-        mean, std = _stats(rows, m, loads, key)
-        ax.errorbar(loads, mean, yerr=std, color=colour(m, k), marker=MARKERS[k % len(MARKERS)], ms=5, lw=1.6,
-                    capsize=3, label=label(m))
-    ax.set_xlabel("total load per slot (Mb)")
+    if len(loads) == 1:            # one load: bars side by side, not points on top of each other
+        for k, m in enumerate(methods):
+            mean, std = _stats(rows, m, loads, key)
+            ax.bar(k, mean[0], 0.7, yerr=std[0] if n_seeds > 1 else None, color=colour(m, k), capsize=3,
+                   label=label(m))
+        ax.set_xticks(range(len(methods)))
+        ax.set_xticklabels([label(m) for m in methods], rotation=30, ha="right", fontsize=7.5)
+        ax.set_xlabel(f"method, total load {loads[0]:g} Mb per slot")
+    else:
+        for k, m in enumerate(methods):
+            mean, std = _stats(rows, m, loads, key)
+            c = colour(m, k)
+            ax.plot(loads, mean, color=c, marker=MARKERS[k % len(MARKERS)], ms=5, lw=1.6, label=label(m))
+            if n_seeds > 1:
+                ax.fill_between(loads, mean - std, mean + std, color=c, alpha=0.12, lw=0)
+        ax.set_xlabel("total load per slot (Mb)")
+        ax.set_xticks(list(loads))
     ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.set_xticks(list(loads))
+    ax.set_title(title + band, fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7.5, loc="best")
+    ax.legend(fontsize=7.5, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)   # outside the axes
     return _save(fig, path)
 
 
@@ -85,7 +99,7 @@ def energy_vs_load(path: Path, rows: list[dict[str, Any]], methods: dict[str, St
     parts = (("energy_flight_j", w.energy_fig_flight, 0.35, "flight"),
              ("energy_compute_j", w.energy_fig_compute, 0.65, "computation"),
              ("energy_comm_j", w.energy_fig_comm, 1.0, "communication"))
-    fig = Figure(figsize=(8.0, 4.6))
+    fig = Figure(figsize=(9.6, 4.6))
     ax = fig.add_subplot(1, 1, 1)
     n = len(methods)
     width = 0.8 / max(n, 1)
@@ -110,7 +124,7 @@ def energy_vs_load(path: Path, rows: list[dict[str, Any]], methods: dict[str, St
     ax.set_title(f"Energy vs load (flight : computation : communication = "
                  f"{w.energy_fig_flight:g} : {w.energy_fig_compute:g} : {w.energy_fig_comm:g})", fontsize=9.5)
     ax.grid(alpha=0.3, axis="y")
-    ax.legend(handles=handles, fontsize=7, ncol=2, loc="upper left")
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     return _save(fig, path)
 
 
@@ -145,7 +159,9 @@ def coverage_rt(path: Path, per_slot: list[dict[str, Any]], methods: dict[str, S
         cols.append(c)
     ax.set_xlabel("slot")
     ax.set_ylabel("R_t")
-    ax.set_title("Coverage metric R_t per slot (mean ± std over loads and seeds)", fontsize=9.5)
+    n_cells = len({(p["load_mb"], p["seed"]) for p in per_slot})
+    ax.set_title("Coverage metric R_t per slot" + (f" (mean, band ± std over {n_cells} load × seed runs)"
+                                                   if n_cells > 1 else " (one run)"), fontsize=9.5)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     _labelled_bars(bx, names, means, cols, yerr=stds)

@@ -15,13 +15,13 @@ from __future__ import annotations
 import functools
 import json
 import math
+import re
 from importlib.resources import files
 from typing import Any, Iterable
 
+import fastjsonschema
 import numpy as np
 from jsonschema import Draft202012Validator
-from referencing import Registry
-from referencing.jsonschema import DRAFT202012
 
 from edgesched.core.config import IoConfig
 
@@ -101,6 +101,14 @@ def _rebuild_error(d: dict[str, Any]) -> InputError:
 
 
 # ------------------------------------------------------------------ schemas
+# Each ``schemas/<name>.json`` is a Draft 2020-12 schema with ``$id`` = ``urn:edgesched:schema:
+# <name>:v<version>``.  A ``$ref`` to another schema of the package (by its ``$id``) is bundled:
+# the referenced schema goes into ``$defs`` and the reference becomes ``#/$defs/<name>``, so the
+# schema every file and bus message carries is self-contained and uses standard keywords only
+# (Ajv's strict mode and ``jsonschema`` read it with no registry).
+_ID_RE = re.compile(r"^urn:edgesched:schema:(?P<name>[a-z_]+):v(?P<version>[0-9]+)$")
+
+
 def _check_name(name: str) -> None:
     """The message schemas of SCHEMA_NAMES, or any other ``schemas/<name>.json`` of the package."""
     if name not in SCHEMA_NAMES and not (
@@ -109,25 +117,53 @@ def _check_name(name: str) -> None:
 
 
 @functools.lru_cache(maxsize=None)
-def schema_bytes(name: str) -> bytes:
-    """The schema file's exact bytes (what MCAP channels embed)."""
+def _source(name: str) -> dict[str, Any]:
     _check_name(name)
-    return (files("edgesched") / "schemas" / f"{name}.json").read_bytes()
+    return json.loads((files("edgesched") / "schemas" / f"{name}.json").read_bytes())
+
+
+def _bundle(node: Any, defs: dict[str, Any]) -> Any:
+    if isinstance(node, dict):
+        out = {}
+        for k, v in node.items():
+            m = _ID_RE.match(v) if k == "$ref" and isinstance(v, str) else None
+            if m:
+                ref = m.group("name")
+                if ref not in defs:
+                    defs[ref] = None                      # placeholder: cycles end here
+                    sub = {k2: v2 for k2, v2 in _source(ref).items() if k2 not in ("$schema", "$id")}
+                    defs[ref] = _bundle(sub, defs)
+                out[k] = f"#/$defs/{ref}"
+            else:
+                out[k] = _bundle(v, defs)
+        return out
+    if isinstance(node, list):
+        return [_bundle(v, defs) for v in node]
+    return node
+
+
+@functools.lru_cache(maxsize=None)
+def _schema(name: str) -> dict[str, Any]:
+    """The bundled, self-contained schema ``name``."""
+    defs: dict[str, Any] = {}
+    s = _bundle(_source(name), defs)
+    if defs:
+        s["$defs"] = {**s.get("$defs", {}), **dict(sorted(defs.items()))}
+    return s
+
+
+@functools.lru_cache(maxsize=None)
+def schema_bytes(name: str) -> bytes:
+    """The bundled schema as the bytes every MCAP channel embeds (UTF-8 JSON)."""
+    return (json.dumps(_schema(name), indent=2, ensure_ascii=False) + "\n").encode("utf-8")
 
 
 def schema_text(name: str) -> str:
     return schema_bytes(name).decode("utf-8")
 
 
-@functools.lru_cache(maxsize=None)
-def _schema(name: str) -> dict[str, Any]:
-    s = json.loads(schema_bytes(name))
-    s.setdefault("$id", f"edgesched/{name}.json")
-    return s
-
-
 def load_schema(name: str) -> dict[str, Any]:
-    """A fresh copy of the parsed schema ``name`` (one of :data:`SCHEMA_NAMES`)."""
+    """A fresh copy of the bundled schema ``name``."""
     return json.loads(schema_bytes(name))
 
 
@@ -137,7 +173,13 @@ def schema_title(name: str) -> str:
 
 
 def schema_version(name: str) -> int:
-    return int(_schema(name).get("version", 0))
+    return version_of(_schema(name))
+
+
+def version_of(schema: Any) -> int | None:
+    """The version in a schema's ``$id`` (``urn:edgesched:schema:<name>:v<N>``), or None."""
+    m = _ID_RE.match(str(schema.get("$id", ""))) if isinstance(schema, dict) else None
+    return int(m.group("version")) if m else None
 
 
 def name_for_title(title: str) -> str | None:
@@ -148,21 +190,17 @@ def name_for_title(title: str) -> str | None:
     return None
 
 
-@functools.lru_cache(maxsize=1)
-def _registry() -> Registry:
-    # Resolves the relative ``$ref`` of assignments.json → uav_command.json by ``$id``.
-    return Registry().with_resources(
-        [(_schema(n)["$id"], DRAFT202012.create_resource(_schema(n))) for n in SCHEMA_NAMES])
+@functools.lru_cache(maxsize=None)
+def validator(name: str) -> Draft202012Validator:
+    """The reference (``jsonschema``, Draft 2020-12) validator of schema ``name``."""
+    return Draft202012Validator(_schema(name))
 
 
 @functools.lru_cache(maxsize=None)
-def validator(name: str) -> Draft202012Validator:
-    """The cached validator of schema ``name``."""
-    _check_name(name)
-    registry = _registry()
-    if name not in SCHEMA_NAMES:
-        registry = registry.with_resource(_schema(name)["$id"], DRAFT202012.create_resource(_schema(name)))
-    return Draft202012Validator(_schema(name), registry=registry)
+def fast_validator(name: str) -> Any:
+    """The compiled validator of schema ``name`` (``fastjsonschema``: the hot path)."""
+    schema = {k: v for k, v in _schema(name).items() if k != "$schema"}   # same keywords in draft 7
+    return fastjsonschema.compile(schema)
 
 
 # ------------------------------------------------------------------ parsing
@@ -242,170 +280,30 @@ def _decode(payload: bytes | str, topic: str | None) -> Any:
     return obj
 
 
-# ------------------------------------------------------------------ fast acceptance
-# jsonschema walks every array item through Python-level machinery (~3 ms for a 50-vehicle
-# message).  The schemas use a small subset of JSON Schema, so each is also compiled into
-# plain closures that only decide "valid or not".  A payload they accept is accepted; one they
-# reject goes to jsonschema, the reference, which names the error (and has the last word).
-# Unsupported keywords make the compiler give up (None): then jsonschema alone decides.
-_ANNOTATIONS = {"$schema", "$id", "$comment", "title", "description", "version", "examples", "default"}
-
-
-class _Unsupported(Exception):
-    pass
-
-
-# Parsed JSON only holds dict, list, str, int, float, bool, None: exact type tests suffice.
-_TYPE_CHECKS = {
-    "object": lambda x: type(x) is dict,
-    "array": lambda x: type(x) is list,
-    "string": lambda x: type(x) is str,
-    "boolean": lambda x: type(x) is bool,
-    "null": lambda x: x is None,
-    "number": lambda x: type(x) is int or type(x) is float,
-    "integer": lambda x: type(x) is int or (type(x) is float and x.is_integer()),
-}
-
-
-def _all(checks: list) -> Any:
-    if not checks:
-        return lambda x: True
-    if len(checks) == 1:
-        return checks[0]
-
-    def every(x: Any) -> bool:
-        for c in checks:
-            if not c(x):
-                return False
-        return True
-    return every
-
-
-def _bounds(schema: dict) -> Any:
-    lo, hi = schema.get("minimum"), schema.get("maximum")
-    xlo, xhi = schema.get("exclusiveMinimum"), schema.get("exclusiveMaximum")
-
-    def ok(x: Any) -> bool:
-        t = type(x)
-        if t is not int and t is not float:
-            return True  # bounds apply to numbers only (bool is not a number)
-        return ((lo is None or x >= lo) and (hi is None or x <= hi)
-                and (xlo is None or x > xlo) and (xhi is None or x < xhi))
-    return ok
-
-
-_NUMBER_KEYS = {"minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"}
-_MISSING = object()
-
-
-def _compile(schema: Any, base: str) -> Any:
-    """A predicate accepting exactly what the subset schema ``schema`` accepts."""
-    if schema is True:
-        return lambda x: True
-    if schema is False:
-        return lambda x: False
-    if not isinstance(schema, dict):
-        raise _Unsupported(repr(schema))
-    keys = set(schema) - _ANNOTATIONS
-    if "$ref" in keys:
-        target = _by_id(schema["$ref"], base)
-        if target is None or len(keys) > 1:
-            raise _Unsupported(f"$ref {schema['$ref']}")
-        return _compiled(target)
-    supported = {"type", "items", "maxItems", "minItems", "required", "properties",
-                 "additionalProperties"} | _NUMBER_KEYS
-    if keys - supported:
-        raise _Unsupported(", ".join(sorted(keys - supported)))
-    checks: list = []
-    if "type" in keys:
-        val = schema["type"]
-        names = [val] if isinstance(val, str) else list(val)
-        if any(t not in _TYPE_CHECKS for t in names):
-            raise _Unsupported(f"type {val}")
-        fns = [_TYPE_CHECKS[t] for t in names]
-        checks.append(fns[0] if len(fns) == 1 else (lambda x, fns=fns: any(f(x) for f in fns)))
-    if keys & _NUMBER_KEYS:
-        checks.append(_bounds(schema))
-    if "maxItems" in keys or "minItems" in keys:
-        mx, mn = schema.get("maxItems"), schema.get("minItems", 0)
-        checks.append(lambda x: type(x) is not list or (mn <= len(x) and (mx is None or len(x) <= mx)))
-    if "items" in keys:
-        item = _compile(schema["items"], base)
-
-        def items_ok(x: Any, item: Any = item) -> bool:
-            if type(x) is list:
-                for e in x:
-                    if not item(e):
-                        return False
-            return True
-        checks.append(items_ok)
-    if keys & {"required", "properties", "additionalProperties"}:
-        req = tuple(schema.get("required", ()))
-        props = [(k, _compile(v, base)) for k, v in schema.get("properties", {}).items()]
-        known = frozenset(schema.get("properties", {}))
-        extra = _compile(schema["additionalProperties"], base) if "additionalProperties" in keys else None
-        no_extra = schema.get("additionalProperties", True) is False
-
-        def object_ok(x: Any) -> bool:
-            if type(x) is not dict:
-                return True
-            for k in req:
-                if k not in x:
-                    return False
-            if no_extra:
-                for k in x:
-                    if k not in known:
-                        return False
-            elif extra is not None:
-                for k, v in x.items():
-                    if k not in known and not extra(v):
-                        return False
-            for k, f in props:
-                v = x.get(k, _MISSING)
-                if v is not _MISSING and not f(v):
-                    return False
-            return True
-        checks.append(object_ok)
-    return _all(checks)
-
-
-def _by_id(ref: str, base: str) -> str | None:
-    from urllib.parse import urljoin
-
-    uri = urljoin(base, ref)
-    for n in SCHEMA_NAMES:
-        if _schema(n)["$id"] == uri:
-            return n
-    return None
-
-
-@functools.lru_cache(maxsize=None)
-def _compiled(name: str) -> Any:
-    return _compile(_schema(name), _schema(name)["$id"])
-
-
-@functools.lru_cache(maxsize=None)
-def fast_check(name: str) -> Any:
-    """The compiled acceptance predicate of schema ``name``, or None if not compilable."""
-    try:
-        return _compiled(name)
-    except _Unsupported:
-        return None
+def _field(path: Iterable[Any]) -> str:
+    """fastjsonschema's path ``['data', 'tasks', '3', 'size_mb']`` → ``tasks[3].size_mb``."""
+    return json_path(int(p) if isinstance(p, str) and p.isdigit() else p for p in list(path)[1:])
 
 
 def _schema_error(name: str, obj: Any, topic: str | None) -> InputError | None:
-    fast = fast_check(name)
-    if fast is not None and fast(obj):
+    try:
+        fast_validator(name)(obj)
         return None
-    err = next(validator(name).iter_errors(obj), None)
-    if err is None:
-        return None
-    path = list(err.absolute_path)
-    if err.validator == "required" and isinstance(err.instance, dict):
-        missing = [k for k in err.validator_value if k not in err.instance]
-        if missing:
-            path.append(missing[0])
-    return InputError("schema", err.message, slot=_slot_of(obj), field=json_path(path), topic=topic)
+    except fastjsonschema.JsonSchemaValueException as exc:
+        field = _field(exc.path)
+        text = str(exc.message)
+        prefix = "data" + ("." + field if field and not field.startswith("[") else field)
+        if text.startswith(prefix + " "):
+            text = text[len(prefix) + 1:]
+        value = exc.value
+        shown = json.dumps(value)[:40] if isinstance(value, (int, float, str, bool)) or value is None else type(value).__name__
+        if exc.rule == "required" and isinstance(value, dict):
+            missing = [k for k in exc.rule_definition if k not in value]
+            if missing:
+                field = f"{field}.{missing[0]}" if field else missing[0]
+                return InputError("schema", f"'{missing[0]}' is a required property", slot=_slot_of(obj),
+                                  field=field, topic=topic)
+        return InputError("schema", f"{shown} {text}", slot=_slot_of(obj), field=field, topic=topic)
 
 
 DEFAULT_MAX_BYTES: int = IoConfig().max_message_bytes

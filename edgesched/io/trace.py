@@ -21,12 +21,13 @@ import struct
 import zlib
 from collections import Counter
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Any, Callable, Iterator, Mapping
 
 import zstandard
 from mcap.data_stream import ReadDataStream
+from mcap.decoder import DecoderFactory as McapDecoderFactory
 from mcap.opcode import Opcode
-from mcap.reader import SeekingReader
+from mcap.reader import SeekingReader, make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import breakup_chunk
 from mcap.writer import CompressionType, IndexType, Writer
@@ -44,6 +45,7 @@ from edgesched.io.schemas import (
     schema_bytes,
     schema_title,
     schema_version,
+    version_of,
 )
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -73,18 +75,21 @@ def slot_of_time_ns(t_ns: int, cfg: Config | None = None) -> int:
 class JsonMcapWriter:
     """An MCAP file of JSON messages, one channel per topic, each with its JSON Schema.
 
-    ``topics`` maps topic → schema name (of ``SCHEMA_NAMES``); ``metadata`` maps a record
-    name → ``{str: str}``, written first (so a truncated file still has it).  Writer options
-    are fixed (zstd chunks of ``io.mcap_chunk_bytes``, full index, CRCs, no wall-clock), so
-    the same calls give byte-identical files.  ``write`` validates ``obj`` against the
-    topic's schema unless ``validate=False``.  On leaving a ``with`` block, even by an
-    exception, the file is finished (footer and summary written)."""
+    ``topics`` maps topic → schema name (of ``SCHEMA_NAMES``), registered up front; a topic
+    first seen in ``write_raw(..., schema_name=…)`` is registered then (a recording's topics
+    are not known in advance).  ``metadata`` maps a record name → ``{str: str}``, written
+    first (so a truncated file still has it).  Writer options are fixed (zstd chunks of
+    ``io.mcap_chunk_bytes``, full index, CRCs, no wall-clock), so the same calls give
+    byte-identical files.  ``write`` validates ``obj`` against the topic's schema unless
+    ``validate=False``.  On leaving a ``with`` block, even by an exception, the file is
+    finished (footer and summary written)."""
 
-    def __init__(self, path: str | os.PathLike, topics: Mapping[str, str],
+    def __init__(self, path: str | os.PathLike, topics: Mapping[str, str] | None = None,
                  metadata: Mapping[str, Mapping[str, str]] | None = None, *,
                  chunk_bytes: int | None = None, validate: bool = True) -> None:
         self.path = Path(path)
         self._validate = validate
+        topics = dict(topics or {})
         for name, record in (metadata or {}).items():
             bad = [k for k, v in record.items() if not isinstance(k, str) or not isinstance(v, str)]
             if bad:
@@ -100,16 +105,24 @@ class JsonMcapWriter:
         self._w.start(profile="", library=LIBRARY)
         for name, record in (metadata or {}).items():
             self._w.add_metadata(name, dict(sorted(record.items())))
-        schema_ids: dict[str, int] = {}
+        self._schema_ids: dict[str, int] = {}
         self._channels: dict[str, int] = {}
-        self._schema_of: dict[str, str] = dict(topics)
+        self._schema_of: dict[str, str] = {}
         self._seq: Counter = Counter()
         for topic, sname in topics.items():
-            if sname not in schema_ids:
-                schema_ids[sname] = self._w.register_schema(schema_title(sname), "jsonschema", schema_bytes(sname))
-            self._channels[topic] = self._w.register_channel(topic, "json", schema_ids[sname])
+            self.add_topic(topic, sname)
         self.count = 0
         self._closed = False
+
+    def add_topic(self, topic: str, schema_name: str) -> None:
+        """Register ``topic`` with the JSON Schema ``schema_name`` (once)."""
+        if topic in self._channels:
+            return
+        if schema_name not in self._schema_ids:
+            self._schema_ids[schema_name] = self._w.register_schema(schema_title(schema_name), "jsonschema",
+                                                                    schema_bytes(schema_name))
+        self._channels[topic] = self._w.register_channel(topic, "json", self._schema_ids[schema_name])
+        self._schema_of[topic] = schema_name
 
     def write(self, topic: str, obj: Mapping[str, Any], log_time_ns: int) -> None:
         """Canonical JSON of ``obj`` (numpy values allowed); what is validated is the payload
@@ -119,8 +132,11 @@ class JsonMcapWriter:
             check(self._schema_of[topic], json.loads(payload), topic)
         self.write_raw(topic, payload, log_time_ns)
 
-    def write_raw(self, topic: str, payload: bytes, log_time_ns: int) -> None:
-        """Write already-encoded JSON bytes (e.g. a bus payload as received)."""
+    def write_raw(self, topic: str, payload: bytes, log_time_ns: int, schema_name: str | None = None) -> None:
+        """Write already-encoded JSON bytes (e.g. a bus payload as received); a new topic
+        needs its ``schema_name``."""
+        if schema_name is not None:
+            self.add_topic(topic, schema_name)
         cid = self._channels[topic]
         self._w.add_message(cid, log_time=int(log_time_ns), data=bytes(payload),
                             publish_time=int(log_time_ns), sequence=self._seq[topic] & 0xFFFFFFFF)
@@ -379,7 +395,61 @@ def _scan(fh: io.BufferedReader, size: int) -> Iterator[tuple]:
             yield _err("corrupt", f"record at byte {body_at - 9} (opcode {opcode:#x}) unreadable: {exc}", last_time)
 
 
-def _events(path: str | os.PathLike) -> Iterator[tuple]:
+class JsonDecoderFactory(McapDecoderFactory):
+    """mcap decoder for ``json`` messages on ``jsonschema`` channels of this project: the
+    payload validated against the channel's schema (by title), as a dict — or, for a payload
+    that breaks it, the :class:`InputError` itself (a decoder must not raise: one bad message
+    would end the iteration)."""
+
+    def __init__(self, max_bytes: int | None = None) -> None:
+        self.max_bytes = max_bytes
+
+    def decoder_for(self, message_encoding: str, schema: Schema | None) -> Callable[[bytes], Any] | None:
+        if message_encoding != "json":
+            return None
+        name = name_for_title(schema.name) if schema is not None else None
+
+        return lambda data: self.decode(name, data)
+
+    def decode(self, name: str | None, data: bytes) -> Any:
+        """Validated dict, or the InputError of a bad payload, or None (a foreign schema)."""
+        if name is None:
+            return None
+        try:
+            return parse_message(name, data, self.max_bytes, name)
+        except InputError as exc:
+            return exc
+
+
+def _library_events(fh: io.BufferedReader, decoders: JsonDecoderFactory | None, done: list[int]) -> Iterator[tuple]:
+    """Events of an intact file through the mcap library (``make_reader``: summary, chunk
+    index, CRCs), messages in file order, each with its decoded payload.  ``done[0]`` counts
+    the messages yielded, so that a reader that fails later can resume after them."""
+    fh.seek(0)
+    reader = make_reader(fh, validate_crcs=True, decoder_factories=[decoders] if decoders else ())
+    summary = reader.get_summary()
+    if summary is None or not summary.chunk_indexes:
+        raise ValueError("no chunk index")
+    for ch in sorted(summary.channels.values(), key=lambda c: c.id):
+        sch = summary.schemas.get(ch.schema_id)
+        yield ("channel", ch.topic, ch.message_encoding, sch.name if sch else "", sch.encoding if sch else "",
+               sch.data if sch else b"")
+    for md in reader.iter_metadata():
+        yield ("metadata", md.name, md.metadata)
+    if decoders is None:
+        for _sch, ch, msg in reader.iter_messages(log_time_order=False):
+            done[0] += 1
+            yield ("message", ch.topic, msg.log_time, msg.data, None)
+    else:
+        for _sch, ch, msg, obj in reader.iter_decoded_messages(log_time_order=False):
+            done[0] += 1
+            yield ("message", ch.topic, msg.log_time, msg.data, obj)
+
+
+def _events(path: str | os.PathLike, decoders: JsonDecoderFactory | None = None) -> Iterator[tuple]:
+    """Every event of the file: through the mcap library when the file is intact; on any
+    damage (bad summary, CRC, framing) the records are read by the scanners below, which
+    keep what can be read, resuming after the messages the library already gave."""
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"MCAP file not found: {p}")
@@ -392,8 +462,31 @@ def _events(path: str | os.PathLike) -> Iterator[tuple]:
             else:
                 yield _err("corrupt", "not an MCAP file (bad magic)")
             return
+        done = [0]
+        seen: set = set()
+        if _summary_ok(fh, size):
+            try:
+                for ev in _library_events(fh, decoders, done):
+                    if ev[0] != "message":
+                        seen.add(ev[:2])
+                    yield ev
+                return
+            except Exception:  # noqa: BLE001 - damage the library cannot read past: scan
+                pass
+        fh.seek(8)
         indexed = _indexed(fh, size)
-        yield from (indexed if indexed is not None else _scan(fh, size))
+        skip = done[0]
+        schema_of: dict[str, str | None] = {}
+        for ev in (indexed if indexed is not None else _scan(fh, size)):
+            if ev[0] == "channel":
+                schema_of[ev[1]] = name_for_title(ev[3]) if ev[2] == "json" else None
+            if ev[0] == "message":
+                if skip:
+                    skip -= 1
+                    continue
+                yield (*ev, None if decoders is None else decoders.decode(schema_of.get(ev[1]), ev[3]))
+            elif ev[0] == "error" or ev[:2] not in seen:
+                yield ev
 
 
 # ------------------------------------------------------------------ public reading
@@ -404,6 +497,17 @@ def read_json_mcap(path: str | os.PathLike) -> Iterator[tuple[str, int, bytes] |
     for ev in _events(path):
         if ev[0] == "message":
             yield ev[1], ev[2], ev[3]
+        elif ev[0] == "error":
+            yield ev[1]
+
+
+def read_decoded(path: str | os.PathLike, max_bytes: int | None = None
+                 ) -> Iterator[tuple[str, int, bytes, Any] | InputError]:
+    """Like :func:`read_json_mcap`, each message with its payload decoded and validated
+    against its channel's schema: ``(topic, log_time_ns, payload, dict | InputError | None)``."""
+    for ev in _events(path, JsonDecoderFactory(max_bytes)):
+        if ev[0] == "message":
+            yield ev[1], ev[2], ev[3], ev[4]
         elif ev[0] == "error":
             yield ev[1]
 
@@ -466,11 +570,13 @@ class _SlotGrouper:
         except InputError as exc:
             yield exc
 
-    def message(self, topic: str, t_ns: int, data: bytes) -> Iterator[SlotInput | InputError]:
+    def message(self, topic: str, t_ns: int, data: bytes, decoded: Any = None) -> Iterator[SlotInput | InputError]:
         if topic not in INPUT_TOPICS:
             return
         try:
-            obj = parse_message(topic, data, self.max_bytes, topic)
+            if isinstance(decoded, InputError):
+                raise decoded
+            obj = decoded if isinstance(decoded, dict) else parse_message(topic, data, self.max_bytes, topic)
         except InputError as exc:
             slot = exc.slot if exc.slot is not None else slot_of_time_ns(t_ns, self.cfg)
             self.failed.add((slot, topic))
@@ -514,7 +620,7 @@ def _slots_from_events(events: Iterator[tuple], cfg: Config, max_bytes: int | No
         if ev[0] == "message":
             if counts is not None:
                 counts[ev[1]] += 1
-            yield from g.message(ev[1], ev[2], ev[3])
+            yield from g.message(ev[1], ev[2], ev[3], ev[4] if len(ev) > 4 else None)
         elif ev[0] == "error":
             yield from g.error(ev[1])
     yield from g.end()
@@ -529,12 +635,13 @@ def iter_slots(path: str | os.PathLike, cfg: Config | None = None,
     the first UAV report (the last report holds).  A slot whose vehicles or tasks message is
     invalid is skipped; the others go on.  Other topics are ignored."""
     cfg = cfg or Config()
-    yield from _slots_from_events(_events(path), cfg, cfg.io.max_message_bytes if max_bytes is None else max_bytes)
+    limit = cfg.io.max_message_bytes if max_bytes is None else max_bytes
+    yield from _slots_from_events(_events(path, JsonDecoderFactory(limit)), cfg, limit)
 
 
 def trace_info(path: str | os.PathLike, cfg: Config | None = None) -> dict[str, Any]:
     """Summary of a trace: slots, duration, fleet sizes, per-slot load, topics, metadata, errors."""
-    events = list(_events(path))
+    events = list(_events(path, JsonDecoderFactory((cfg or Config()).io.max_message_bytes)))
     meta: dict[str, dict[str, str]] = {}
     for ev in events:
         if ev[0] == "metadata":
@@ -553,7 +660,7 @@ def trace_info(path: str | os.PathLike, cfg: Config | None = None) -> dict[str, 
         _, topic, msg_enc, sname, senc, sdata = ev
         version = None
         try:
-            version = json.loads(sdata).get("version")
+            version = version_of(json.loads(sdata))
         except Exception:  # noqa: BLE001 - a foreign or damaged schema
             pass
         known = name_for_title(sname)

@@ -24,10 +24,12 @@ def plot_curve(curve: Sequence[Any], path: Path, title: str) -> None:
     evs = [(r.episode, r.eval_objective) for r in curve if r.eval_objective is not None]
     fig, axes = plt.subplots(1, 2 if evs else 1, figsize=(10 if evs else 7, 4), dpi=100, squeeze=False)
     ax = axes[0, 0]
-    ax.plot(ep, rew, color="tab:blue", alpha=0.35, lw=1, label="episode mean reward −Ψ_drl")
+    few = len(rew) < 8                       # few episodes: show the points, not an empty line
+    ax.plot(ep, rew, color="tab:blue", alpha=0.8 if few else 0.35, lw=1, marker="o" if few else None, ms=4,
+            label="episode mean reward")
     n_traces = len({r.trace for r in curve})
     w = n_traces if n_traces > 1 else max(1, min(20, len(rew) // 5))
-    if len(rew) >= w > 1:
+    if len(rew) >= max(w, 8) and w > 1:
         ma = np.convolve(rew, np.ones(w) / w, mode="valid")
         ax.plot(ep[w - 1:], ma, color="tab:blue", lw=2,
                 label=f"moving average ({w} = one pass over the traces)" if n_traces > 1 else f"moving average ({w})")

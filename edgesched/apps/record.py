@@ -1,0 +1,147 @@
+"""``edgesched record``: bus traffic into an MCAP file.
+
+Topics and schemas (``edgesched.io.bus.topic_for_key``): under the configured cell,
+``state/vehicles|tasks|uavs`` → ``vehicles|tasks|uavs`` (a recording of the state keys is a
+trace that ``edgesched replay`` plays), ``assign/offload`` → ``assignments``, ``metrics`` →
+``metrics``, ``assign/uav/<id>`` → ``uav_command`` (one channel; the id is in the payload).
+The same keys of another prefix or cell keep the full key expression as topic.  Other keys
+(no schema) are counted and skipped.  Payloads are recorded as received, valid or not (the
+count of invalid ones is reported); log time = the payload's ``t`` (the slot time, as in
+traces), or with ``time_mode="receive"`` the wall-clock receive time.
+"""
+
+from __future__ import annotations
+
+import json
+import queue
+import threading
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import zenoh
+
+from edgesched.core.config import Config
+from edgesched.io.bus import BusOptions, Keys, open_session, topic_for_key
+from edgesched.io.schemas import InputError, parse_message
+from edgesched.io.trace import JsonMcapWriter
+
+
+def log_ns(payload: bytes, last: int) -> int:
+    """The payload's slot time ``t`` in ns (the last one when it has none)."""
+    try:
+        t = json.loads(payload).get("t")
+    except Exception:  # noqa: BLE001 - not JSON / not an object
+        return last
+    if isinstance(t, (int, float)) and not isinstance(t, bool) and 0 <= t < 1e10:
+        return int(round(float(t) * 1e9))
+    return last
+
+
+@dataclass
+class RecordOptions:
+    keyexprs: list[str]
+    time_mode: str = "slot"              # slot | receive
+    duration_s: float | None = None
+    max_messages: int | None = None
+    idle_exit_s: float | None = None
+
+
+@dataclass
+class RecordStats:
+    messages: int = 0
+    by_topic: Counter = field(default_factory=Counter)
+    skipped: Counter = field(default_factory=Counter)   # key → count (no schema)
+    invalid: int = 0
+
+
+class Recorder:
+    """Subscribes to ``opts.keyexprs`` and writes what arrives to ``out`` until ``stop`` is
+    set or a limit of ``opts`` is reached; the file is finished in every case."""
+
+    def __init__(self, cfg: Config, out: str | Path, opts: RecordOptions, bus: BusOptions,
+                 on_skip: Callable[[str], None] | None = None) -> None:
+        self.cfg, self.out, self.opts, self.bus = cfg, Path(out), opts, bus
+        self.keys = Keys.from_config(cfg.bus)
+        self.stop = threading.Event()
+        self.stats = RecordStats()
+        self.on_skip = on_skip
+        self._rx: queue.Queue = queue.Queue()
+        self._last_ns = 0
+
+    def _callback(self, sample: Any) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            self._rx.put((str(sample.key_expr), sample.payload.to_bytes(), time.time_ns()))
+
+    def _write(self, writer: JsonMcapWriter, key: str, payload: bytes, recv_ns: int, validate: bool) -> None:
+        hit = topic_for_key(key, self.keys)
+        if hit is None:
+            if not self.stats.skipped[key] and self.on_skip:
+                self.on_skip(key)
+            self.stats.skipped[key] += 1
+            return
+        topic, schema = hit
+        if validate:
+            try:
+                parse_message(schema, payload, self.cfg.io.max_message_bytes, topic)
+            except InputError:
+                self.stats.invalid += 1
+        t = recv_ns if self.opts.time_mode == "receive" else log_ns(payload, self._last_ns)
+        self._last_ns = t
+        writer.write_raw(topic, payload, t, schema_name=schema)
+        self.stats.by_topic[topic] += 1
+        self.stats.messages += 1
+
+    def run(self, on_ready: Callable[[], None] | None = None) -> RecordStats:
+        o = self.opts
+        session = open_session(self.bus, self.cfg.bus, "tool")
+        self.out.parent.mkdir(parents=True, exist_ok=True)
+        meta = {"recording": {"keys": json.dumps(o.keyexprs), "cell": self.cfg.bus.cell,
+                              "prefix": self.cfg.bus.prefix, "time": o.time_mode}}
+        writer = JsonMcapWriter(self.out, None, meta, chunk_bytes=self.cfg.io.mcap_chunk_bytes)
+        subs: list[Any] = []
+        t0 = time.monotonic()
+        last_msg = None
+        full = False
+        try:
+            subs = [session.declare_subscriber(e, self._callback) for e in o.keyexprs]
+            subs.append(session.liveliness().declare_token(self.keys.alive_record))
+            if on_ready:
+                on_ready()
+            while not self.stop.is_set():
+                try:
+                    key, payload, recv_ns = self._rx.get(timeout=0.1)
+                except queue.Empty:
+                    now = time.monotonic()
+                    if o.duration_s is not None and now - t0 >= o.duration_s:
+                        break
+                    if o.idle_exit_s is not None and last_msg is not None and now - last_msg >= o.idle_exit_s:
+                        break
+                    continue
+                last_msg = time.monotonic()
+                self._write(writer, key, payload, recv_ns, validate=True)
+                if o.max_messages is not None and self.stats.messages >= o.max_messages:
+                    full = True
+                    break
+                if o.duration_s is not None and time.monotonic() - t0 >= o.duration_s:
+                    break
+        finally:
+            for s in subs:
+                try:
+                    s.undeclare()
+                except Exception:  # noqa: BLE001
+                    pass
+            session.close()
+            # what arrived before the subscribers were undeclared is still written
+            while not full:
+                try:
+                    key, payload, recv_ns = self._rx.get_nowait()
+                except queue.Empty:
+                    break
+                if o.max_messages is not None and self.stats.messages >= o.max_messages:
+                    break
+                self._write(writer, key, payload, recv_ns, validate=False)
+            writer.close()
+        return self.stats
