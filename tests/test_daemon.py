@@ -28,7 +28,7 @@ def tasks(slot, ids, size=1.0):
 
 
 def uavs(slot, ids, z=60.0):
-    return {"slot": slot, "t": float(slot), "uavs": [{"id": int(u), "x": 50.0 + 60 * u, "y": 50.0, "z": z} for u in ids]}
+    return {"slot": slot, "t": float(slot), "uavs": [{"id": int(u), "x": 50.0 + 30 * u, "y": 50.0, "z": z} for u in ids]}
 
 
 for _name, _msg in (("vehicles", veh(0, [1, 2])), ("tasks", tasks(0, [1])), ("uavs", uavs(0, [0]))):

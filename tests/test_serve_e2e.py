@@ -232,45 +232,47 @@ def test_serve_and_replay_publish_through_a_router(trace, procs, tmp_path):
     n_serve.close()
 
 
-def _junk(keys: Keys, n_slots: int) -> list[tuple[str, bytes | None, object, str]]:
-    """Malformed messages: (key, payload or None for a DELETE, encoding, expected error kind)."""
+_HUGE = b'{"slot": 1, "t": 1.0, "vehicles": [' + b'{"id": 1, "x": 0},' * 120000 + b'{}]}'
+
+
+def _junk_group(keys: Keys, i: int, s: int) -> list[tuple[str, bytes | None, object, str]]:
+    """Malformed messages for slot ``s``: (key, payload or None for a DELETE, encoding, expected
+    error kind).  ``s`` is the slot served last (the late zone of the slot window), so that
+    the id checks, not the slot rules, reject the well-formed ones."""
     J = zenoh.Encoding.APPLICATION_JSON
-    out = []
-    huge = b'{"slot": 1, "t": 1.0, "vehicles": [' + b'{"id": 1, "x": 0},' * 120000 + b'{}]}'
+    huge = _HUGE
     veh_ok = {"slot": 2, "t": 2.0, "vehicles": [{"id": 1, "x": 1.0, "y": 1.0, "vx": 0.0, "vy": 0.0,
                                                   "heading": 0.0, "road": 0}]}
-    for i in range(60):
-        s = i % n_slots
-        v, t, u = keys.state("vehicles"), keys.state("tasks"), keys.state("uavs")
-        out += [
-            (v, b"{not json", J, "bad_json"),
-            (t, b"\xff\xfe\x00garbage", J, "bad_json"),
-            (u, b"[1, 2", J, "bad_json"),
-            (v, dumps({"slot": s, "t": float(s), "tasks": []}), J, "schema"),           # a tasks payload
-            (t, dumps({"slot": s}), J, "schema"),                                        # fields missing
-            (u, dumps({"slot": "x", "t": 1.0, "uavs": []}), J, "schema"),
-            (v, dumps(veh_ok), J.with_schema("edgesched.Tasks"), "schema"),              # wrong schema name
-            (t, dumps({"slot": s, "t": float(s), "tasks": [{"vehicle_id": 1, "size_mb": -1.0, "deadline_s": 1.0}]}),
-             J, "schema"),                                                               # negative size
-            (t, dumps({"slot": s, "t": float(s), "tasks": [{"vehicle_id": 1, "size_mb": 1.0, "deadline_s": 0.0}]}),
-             J, "schema"),
-            (v, b'{"slot": %d, "t": NaN, "vehicles": []}' % s, J, "non_finite"),
-            (t, b'{"slot": %d, "t": 1.0, "tasks": [{"vehicle_id": 1, "size_mb": Infinity, "deadline_s": 1}]}' % s,
-             J, "non_finite"),
-            (u, b'{"slot": %d, "t": 1.0, "uavs": [{"id": 0, "x": 1e999, "y": 0, "z": 60}]}' % s, J, "non_finite"),
-            (t, dumps({"slot": s, "t": float(s), "tasks": [{"vehicle_id": 1_000_000 + i, "size_mb": 1.0,
-                                                            "deadline_s": 1.0}]}), J, "unknown_id"),
-            (t, dumps({"slot": (s + 3) % n_slots, "t": 1.0, "tasks": [{"vehicle_id": 2_000_000 + i, "size_mb": 0.5,
-                                                                       "deadline_s": 1.0}]}), J, "unknown_id"),
-            (u, dumps({"slot": s, "t": float(s), "uavs": [{"id": 900 + i, "x": 1.0, "y": 1.0, "z": 60.0}]}), J,
-             "unknown_id"),
-            (v, dumps({**veh_ok, "slot": s, "vehicles": veh_ok["vehicles"] * 2}), J, "duplicate_id"),
-            (t, dumps({"slot": s, "t": 1.0, "tasks": [{"vehicle_id": 3, "size_mb": 1.0, "deadline_s": 1.0}] * 2}), J,
-             "duplicate_id"),
-            (v, None, J, "schema"),                                                      # a DELETE
-        ]
-        if i % 6 == 0:
-            out.append((v, huge, J, "too_large"))
+    v, t, u = keys.state("vehicles"), keys.state("tasks"), keys.state("uavs")
+    out = [
+        (v, b"{not json", J, "bad_json"),
+        (t, b"\xff\xfe\x00garbage", J, "bad_json"),
+        (u, b"[1, 2", J, "bad_json"),
+        (v, dumps({"slot": s, "t": float(s), "tasks": []}), J, "schema"),           # a tasks payload
+        (t, dumps({"slot": s}), J, "schema"),                                        # fields missing
+        (u, dumps({"slot": "x", "t": 1.0, "uavs": []}), J, "schema"),
+        (v, dumps(veh_ok), J.with_schema("edgesched.Tasks"), "schema"),              # wrong schema name
+        (t, dumps({"slot": s, "t": float(s), "tasks": [{"vehicle_id": 1, "size_mb": -1.0, "deadline_s": 1.0}]}),
+         J, "schema"),                                                               # negative size
+        (t, dumps({"slot": s, "t": float(s), "tasks": [{"vehicle_id": 1, "size_mb": 1.0, "deadline_s": 0.0}]}),
+         J, "schema"),
+        (v, b'{"slot": %d, "t": NaN, "vehicles": []}' % s, J, "non_finite"),
+        (t, b'{"slot": %d, "t": 1.0, "tasks": [{"vehicle_id": 1, "size_mb": Infinity, "deadline_s": 1}]}' % s,
+         J, "non_finite"),
+        (u, b'{"slot": %d, "t": 1.0, "uavs": [{"id": 0, "x": 1e999, "y": 0, "z": 60}]}' % s, J, "non_finite"),
+        (t, dumps({"slot": s, "t": float(s), "tasks": [{"vehicle_id": 1_000_000 + i, "size_mb": 1.0,
+                                                        "deadline_s": 1.0}]}), J, "unknown_id"),
+        (t, dumps({"slot": s, "t": 1.0, "tasks": [{"vehicle_id": 2_000_000 + i, "size_mb": 0.5,
+                                                   "deadline_s": 1.0}]}), J, "unknown_id"),
+        (u, dumps({"slot": s, "t": float(s), "uavs": [{"id": 900 + i, "x": 1.0, "y": 1.0, "z": 60.0}]}), J,
+         "unknown_id"),
+        (v, dumps({**veh_ok, "slot": s, "vehicles": veh_ok["vehicles"] * 2}), J, "duplicate_id"),
+        (t, dumps({"slot": s, "t": 1.0, "tasks": [{"vehicle_id": 3, "size_mb": 1.0, "deadline_s": 1.0}] * 2}), J,
+         "duplicate_id"),
+        (v, None, J, "schema"),                                                      # a DELETE
+    ]
+    if i % 6 == 0:
+        out.append((v, huge, J, "too_large"))
     for key, payload, enc, kind in out:   # the expected kinds are what the validator says
         if payload is not None and kind not in ("unknown_id", "duplicate_id") and "Tasks" not in str(enc):
             with pytest.raises(InputError) as ei:
@@ -287,27 +289,34 @@ def test_malformed_flood_does_not_disturb_valid_slots(trace, procs, tmp_path):
     serve = procs.start("serve", ["serve", *stage_args(FAST), "--listen", ep, "--idle-exit", "120"], notify)
     ready(notify, procs, "serve")
     keys = Keys()
-    junk = _junk(keys, n)
+    groups = 60
+    junk = [m for i in range(groups) for m in _junk_group(keys, i, 0)]
     assert len(junk) >= 1000
     session = open_session(BusOptions(connect=(ep,)), Config().bus, "tool")
     assigned = threading.Event()
-    session_sub = session.declare_subscriber(keys.offload, lambda s: assigned.set())
-    sent = [0]
+    last = [0]
+
+    def on_assignment(sample) -> None:
+        last[0] = max(last[0], json.loads(sample.payload.to_bytes())["slot"])
+        assigned.set()
+    session_sub = session.declare_subscriber(keys.offload, on_assignment)
 
     def flood() -> None:
         assigned.wait(START_S)       # after the first slot (the fleet is then known)
-        burst = len(junk) // n + 1
-        while sent[0] < len(junk):
+        per_burst = groups // n
+        for b in range(0, groups, per_burst):
             assigned.clear()
-            for key, payload, enc, _ in junk[sent[0]:sent[0] + burst]:
-                if payload is None:
-                    session.delete(key, congestion_control=zenoh.CongestionControl.BLOCK)
-                else:
-                    session.put(key, payload, encoding=enc, congestion_control=zenoh.CongestionControl.BLOCK)
-            sent[0] += burst
+            for i in range(b, b + per_burst):
+                for k in range(len(_junk_group(keys, i, 0))):
+                    key, payload, enc, _ = _junk_group(keys, i, last[0])[k]   # the slot served last, now
+                    if payload is None:
+                        session.delete(key, congestion_control=zenoh.CongestionControl.BLOCK)
+                    else:
+                        session.put(key, payload, encoding=enc, congestion_control=zenoh.CongestionControl.BLOCK)
             assigned.wait(2.0)       # next burst after the next slot (or soon, once the trace is done)
 
     th = threading.Thread(target=flood, daemon=True)
+    t_flood = time.monotonic()
     th.start()
     pb = procs.start("publish", ["replay", trace, "--publish", "--fast", "--slots", str(n), "--connect", ep,
                                  "--out", str(tmp_path / "bus.mcap"), "-q"])
@@ -335,8 +344,12 @@ def test_malformed_flood_does_not_disturb_valid_slots(trace, procs, tmp_path):
     assert procs.wait("serve", serve, 60) == 0, procs.log("serve")
     err = (tmp_path / "serve.err").read_text().splitlines()
     rejected = [json.loads(line) for line in err if '"rejected"' in line]
-    assert len(rejected) == len(junk)          # one structured line per rejected message
+    # structured lines, at most one per kind per second, that count every rejected message
+    assert sum(r["count"] for r in rejected) == len(junk)
     assert all(r["level"] == "warning" and r["kind"] in expected for r in rejected)
+    per_kind = Counter(r["kind"] for r in rejected)
+    assert max(per_kind.values()) <= time.monotonic() - t_flood + 2, per_kind
+    assert len(rejected) < len(junk) / 5
     notify.close()
 
 

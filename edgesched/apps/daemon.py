@@ -14,18 +14,43 @@ Slot assembly (:class:`SlotAssembler`).  A slot is run when
 
 A part still missing then is taken from the last known state (vehicles and tasks of the last
 slot run, re-tagged with this slot, tasks restricted to this slot's vehicles; the last UAV
-report) and counted in ``missing_parts``; a part for a slot already run is counted in
-``late_parts`` (a late UAV report still becomes the last known UAV state).  A "slot" with
-neither a valid vehicles nor a valid tasks message (e.g. only a UAV report, or only rejected
-messages) is not run.  Every rejected message is logged as one structured line and counted
-by its ``InputError`` kind; it never changes a valid slot:
+report) and counted in ``missing_parts``.  A "slot" with neither a valid vehicles nor a valid
+tasks message (e.g. only a UAV report, or only rejected messages) is not run.
+
+Slot rules (no message can stall the daemon).  Let L be the last slot *served* (a slot that
+could not be assembled moves nothing):
+
+* a part for a slot in (L, L + ``bus.max_slot_ahead``] is taken (the window); with
+  ``bus.clock = "wall"`` the slot must also lie within ``max_slot_ahead`` slots of the wall
+  clock's slot;
+* a part for a slot in [L − ``bus.max_slot_behind``, L] is late (``late_parts``; a late UAV
+  report still becomes the last known UAV state);
+* any other slot is ``wrong_slot``.  It is remembered as a jump candidate (at most
+  ``bus.jump_candidates`` slots): once ``bus.jump_slots`` consecutive candidate slots each
+  hold vehicles and tasks, the daemon jumps to them (a publisher restarted its numbering;
+  counted in ``slot_jumps``, the abandoned pending slots in ``slots_dropped``).  Until a start
+  is confirmed by a second served slot, one such slot suffices;
+* before the first slot is served every slot is taken (at most ``bus.jump_candidates`` slots
+  pending, the oldest evicted as ``wrong_slot``); the first slot served fixes L and the
+  pending slots outside its window are ``wrong_slot``.
+
+Every rejected message is counted by its ``InputError`` kind and logged (at most one line per
+kind per ``bus.log_interval_s``, with the count); it never changes a valid slot:
 
 * ``bad_json`` / ``too_large`` / ``non_finite`` / ``schema``: ``parse_message`` (callback);
-* ``duplicate_id``: the same id twice in one message (callback);
+* ``wrong_slot``: the slot rules above;
+* ``out_of_range``: outside the area / flight box, too fast, too many vehicles
+  (``edgesched.io.limits``);
+* ``duplicate_id``: the same id twice in one message;
 * ``unknown_id``: a task for a vehicle not in the slot (held until the slot's vehicles
   arrive), a UAV not in the fleet (the UAVs of the first slot);
-* ``duplicate_message``: a second valid message of a kind for a slot (the first is kept);
-* ``wrong_slot``: more than ``bus.max_slot_ahead`` slots past the last slot run.
+* ``duplicate_message``: a second valid message of a kind for a slot (the first is kept).
+
+Memory: the callbacks hand messages to the slot loop through one queue per state key
+(``bus.queue_max`` messages, ``bus.queue_max_bytes`` payload bytes; beyond, the oldest is
+dropped and counted in ``queue_dropped``); the assembler holds at most the window's slots
+and ``bus.jump_candidates`` candidates.  Status ``stalled``: parts were accepted but no slot
+has been served for ``bus.stall_deadlines`` deadlines.
 
 Stop rule (SIGTERM / SIGINT): the slot being computed is finished and published; slots not
 yet started are dropped (``dropped_at_stop``); then ``STOPPING=1``, the liveliness token and
@@ -40,8 +65,8 @@ through ``$NOTIFY_SOCKET`` with the standard library.
 
 from __future__ import annotations
 
+import math
 import os
-import queue
 import signal
 import threading
 import time
@@ -55,6 +80,7 @@ import structlog
 import zenoh
 
 from edgesched import __version__
+from edgesched.apps.guard import BoundedQueues, RateLimitedLog
 from edgesched.apps.system import configure_logging, sd_notify, watchdog_interval_s
 from edgesched.core.config import Config, config_hash
 from edgesched.core.contracts import StageChoice
@@ -69,11 +95,12 @@ from edgesched.io.bus import (
     open_session,
     zenoh_config,
 )
+from edgesched.io.limits import Limits, clamp_to_box, command_violations, range_error
 from edgesched.io.messages import assemble, uavs_from_msg, vehicles_from_msg
 from edgesched.io.schemas import ERROR_KINDS, InputError, dumps
+from edgesched.io.security import check_listeners
 from edgesched.pipeline import Pipeline, SlotResult
 
-_STOP = object()
 STATUS_SCHEMA = "edgesched.Status"   # documented in README (no schema file: an output only)
 
 
@@ -131,77 +158,186 @@ class ReadySlot:
 
 class SlotAssembler:
     """Collects validated state messages into slots (see the module docstring).  Pure logic:
-    no threads, no Zenoh; ``now`` is passed in (monotonic seconds)."""
+    no threads, no Zenoh; ``now`` is passed in (monotonic seconds), ``wall`` (unix seconds)
+    for ``bus.clock = "wall"``."""
 
     def __init__(self, cfg: Config, on_error: Callable[[InputError], None]) -> None:
         self.cfg = cfg
         self.deadline_s = cfg.bus.slot_deadline_ms / 1e3
         self.on_error = on_error
+        self.limits = Limits.from_config(cfg)
         self.pending: dict[int, _Pending] = {}
-        self.last_run: int | None = None
+        self.candidates: dict[int, _Pending] = {}   # slots outside the window (a jump, if they follow)
+        self.last_run: int | None = None            # the last slot served (the window's anchor)
+        self.run_length = 0                         # slots served since the first slot / the last jump
+        self.jumps = 0
+        self.waiting_since: float | None = None     # first part accepted since the last served slot
         self.last: dict[str, dict | None] = {k: None for k in STATE_KINDS}
         self.fleet: frozenset[int] | None = None
         self.recent: OrderedDict[int, np.ndarray] = OrderedDict()   # slot → sorted vehicle ids
         self.late: Counter[str] = Counter()
         self.missing: Counter[str] = Counter()
-        self.dropped = 0            # slots that could not be assembled
+        self.dropped = 0            # slots that could not be assembled (or were abandoned by a jump)
         self.accepted = 0           # parts accepted into a slot
 
+    # ---------------------------------------------------------------- the window
+    def clock_slot(self, wall: float) -> int:
+        """``bus.clock = "wall"``: the slot of the wall clock."""
+        return int(math.floor((wall - self.cfg.bus.clock_epoch_s) / self.cfg.fleet.slot_s))
+
+    def where(self, slot: int, wall: float | None = None) -> str:
+        """``window`` | ``late`` | ``outside`` (of the last served slot) | ``open`` (no slot served
+        yet) | ``clock`` (too far from the wall clock)."""
+        b = self.cfg.bus
+        if b.clock == "wall" and wall is not None and abs(slot - self.clock_slot(wall)) > b.max_slot_ahead:
+            return "clock"
+        L = self.last_run
+        if L is None:
+            return "open"
+        if L < slot <= L + b.max_slot_ahead:
+            return "window"
+        if L - b.max_slot_behind <= slot <= L:
+            return "late"
+        return "outside"
+
+    def _wrong_slot(self, kind: str, slot: int, why: str) -> None:
+        self.on_error(InputError("wrong_slot", why, slot=slot, field="slot", topic=kind))
+
+    def _why(self, slot: int, where: str, wall: float | None) -> str:
+        b = self.cfg.bus
+        if where == "clock":
+            return (f"slot {slot} is more than {b.max_slot_ahead} slots from the wall clock's slot "
+                    f"{self.clock_slot(wall or 0.0)}")
+        return (f"slot {slot} is outside the window [{self.last_run - b.max_slot_behind}, "
+                f"{self.last_run + b.max_slot_ahead}] of the last slot served ({self.last_run})")
+
     # ---------------------------------------------------------------- input
-    def add(self, kind: str, obj: dict, now: float) -> None:
+    def add(self, kind: str, obj: dict, now: float, wall: float | None = None) -> None:
         slot = int(obj["slot"])
-        try:
-            check_ids(kind, obj)
-        except InputError as exc:
-            return self.on_error(exc)
-        if kind == "uavs" and self.fleet is not None:
-            for i, e in enumerate(obj["uavs"]):
-                if e["id"] not in self.fleet:
-                    return self.on_error(InputError("unknown_id", f"UAV {e['id']} is not in the fleet", slot=slot,
-                                                    field=f"uavs[{i}].id", topic="uavs"))
-        if self.last_run is not None and slot <= self.last_run:
+        where = self.where(slot, wall)
+        if where in ("clock", "outside"):
+            self._wrong_slot(kind, slot, self._why(slot, where, wall))
+            if where == "outside" and self._valid(kind, obj, slot, report=False):
+                self._candidate(kind, obj, slot, now)
+            return
+        if not self._valid(kind, obj, slot):
+            return
+        if where == "late":
             return self._late(kind, obj, slot)
-        ref = self.last_run if self.last_run is not None else (min(self.pending) if self.pending else None)
-        if ref is not None and slot > ref + self.cfg.bus.max_slot_ahead:
-            return self.on_error(InputError("wrong_slot", f"slot {slot} is more than {self.cfg.bus.max_slot_ahead} "
-                                            f"slots past slot {ref}", slot=slot, field="slot", topic=kind))
+        if slot not in self.pending and where == "open" and len(self.pending) >= self.cfg.bus.jump_candidates:
+            old = min(self.pending.values(), key=lambda q: (q.first, q.slot))
+            self._evict(self.pending.pop(old.slot), "evicted: too many slots pending before the first slot served")
         p = self.pending.get(slot)
         if p is None:
             p = self.pending[slot] = _Pending(slot, now)
+        if self.waiting_since is None:
+            self.waiting_since = now
+        self._put(p, kind, obj)
+
+    def _valid(self, kind: str, obj: dict, slot: int, report: bool = True) -> bool:
+        """Range, id and fleet checks (errors reported when ``report``)."""
+        err = range_error(kind, obj, self.limits)
+        if err is None:
+            try:
+                check_ids(kind, obj)
+            except InputError as exc:
+                err = exc
+        if err is None and kind == "uavs" and self.fleet is not None:
+            for i, e in enumerate(obj["uavs"]):
+                if e["id"] not in self.fleet:
+                    err = InputError("unknown_id", f"UAV {e['id']} is not in the fleet", slot=slot,
+                                     field=f"uavs[{i}].id", topic="uavs")
+                    break
+        if err is not None and report:
+            self.on_error(err)
+        return err is None
+
+    def _put(self, p: _Pending, kind: str, obj: dict, quiet: bool = False) -> None:
+        slot = p.slot
         if kind == "vehicles":
             if p.vehicles is not None:
-                return self._duplicate(kind, slot)
+                return None if quiet else self._duplicate(kind, slot)
             p.vehicles = obj
             self.accepted += 1
             held, p.held = p.held, []
             ids = _vehicle_ids(obj)
             for t in held:
-                self._offer_tasks(p, t, ids)
+                self._offer_tasks(p, t, ids, quiet)
         elif kind == "tasks":
             if p.vehicles is not None:
-                self._offer_tasks(p, obj, _vehicle_ids(p.vehicles))
+                self._offer_tasks(p, obj, _vehicle_ids(p.vehicles), quiet)
             elif len(p.held) >= self.cfg.bus.max_candidates:
-                self._duplicate(kind, slot, "too many tasks messages waiting for the slot's vehicles")
+                if not quiet:
+                    self._duplicate(kind, slot, "too many tasks messages waiting for the slot's vehicles")
             else:
                 p.held.append(obj)
         else:
             if p.uavs is not None:
-                return self._duplicate(kind, slot)
+                return None if quiet else self._duplicate(kind, slot)
             p.uavs = obj
             self.accepted += 1
+
+    def _evict(self, p: _Pending, why: str) -> None:
+        for kind in STATE_KINDS:
+            if getattr(p, kind) is not None:
+                self._wrong_slot(kind, p.slot, why)
+        for _ in p.held:
+            self._wrong_slot("tasks", p.slot, why)
+
+    # ---------------------------------------------------------------- jumps
+    def _candidate(self, kind: str, obj: dict, slot: int, now: float) -> None:
+        """Remember a (counted) message outside the window; jump when consecutive slots follow."""
+        p = self.candidates.get(slot)
+        if p is None:
+            if len(self.candidates) >= self.cfg.bus.jump_candidates:
+                old = min(self.candidates.values(), key=lambda q: (q.first, q.slot))
+                del self.candidates[old.slot]
+            p = self.candidates[slot] = _Pending(slot, now)
+        if self.waiting_since is None:
+            self.waiting_since = now
+        accepted = self.accepted
+        self._put(p, kind, obj, quiet=True)
+        self.accepted = accepted      # counted when (if) the jump takes them
+        ready = {s for s, q in self.candidates.items() if q.vehicles is not None and q.tasks is not None}
+        if slot not in ready:
+            return
+        a = b = slot
+        while a - 1 in ready:
+            a -= 1
+        while b + 1 in ready:
+            b += 1
+        need = self.cfg.bus.jump_slots if self.run_length >= 2 else 1
+        if b - a + 1 >= need:
+            self._jump(a)
+
+    def _jump(self, start: int) -> None:
+        abandoned = sum(1 for q in self.pending.values() if q.vehicles is not None or q.tasks is not None or q.held)
+        self.dropped += abandoned
+        self.pending.clear()
+        self.last_run = start - 1
+        self.run_length = 0
+        self.jumps += 1
+        hi = start - 1 + self.cfg.bus.max_slot_ahead
+        for s2, q in sorted(self.candidates.items()):
+            if start <= s2 <= hi:
+                self.pending[s2] = q
+                self.accepted += sum(1 for k in STATE_KINDS if getattr(q, k) is not None)
+        self.candidates.clear()
 
     def _duplicate(self, kind: str, slot: int, why: str = "") -> None:
         self.on_error(InputError("duplicate_message", why or f"second {kind} message for the slot (kept the first)",
                                  slot=slot, topic=kind))
 
-    def _offer_tasks(self, p: _Pending, obj: dict, ids: np.ndarray) -> bool:
+    def _offer_tasks(self, p: _Pending, obj: dict, ids: np.ndarray, quiet: bool = False) -> bool:
         i = _unknown_task(obj, ids)
         if i is not None:
-            self.on_error(InputError("unknown_id", f"vehicle {obj['tasks'][i]['vehicle_id']} is not among the slot's "
-                                     "vehicles", slot=p.slot, field=f"tasks[{i}].vehicle_id", topic="tasks"))
+            if not quiet:
+                self.on_error(InputError("unknown_id", f"vehicle {obj['tasks'][i]['vehicle_id']} is not among the "
+                                         "slot's vehicles", slot=p.slot, field=f"tasks[{i}].vehicle_id", topic="tasks"))
             return False
         if p.tasks is not None:
-            self._duplicate("tasks", p.slot)
+            if not quiet:
+                self._duplicate("tasks", p.slot)
             return False
         p.tasks = obj
         self.accepted += 1
@@ -219,6 +355,14 @@ class SlotAssembler:
             last = self.last["uavs"]
             if last is None or int(last["slot"]) < slot:
                 self.last["uavs"] = obj
+
+    def _served(self, slot: int) -> None:
+        self.last_run = slot if self.last_run is None else max(self.last_run, slot)
+        self.run_length += 1
+        self.waiting_since = None
+        if self.run_length == 1:   # a new start: what is pending outside its window is not part of it
+            for s2 in [s2 for s2 in self.pending if self.where(s2) != "window"]:
+                self._evict(self.pending.pop(s2), f"outside the window of slot {slot}, the first slot served")
 
     # ---------------------------------------------------------------- output
     def next_deadline(self) -> float | None:
@@ -242,6 +386,7 @@ class SlotAssembler:
     def drop_pending(self) -> int:
         n = sum(1 for p in self.pending.values() if p.vehicles is not None or p.tasks is not None or p.held)
         self.pending.clear()
+        self.candidates.clear()
         return n
 
     def _finish(self, p: _Pending) -> ReadySlot | None:
@@ -281,7 +426,6 @@ class SlotAssembler:
             parts["uavs"] = uav_src
             if p.uavs is None and int(uav_src["slot"]) != slot:
                 missing.append("uavs")
-        self.last_run = slot if self.last_run is None else max(self.last_run, slot)
         for k in missing:
             self.missing[k] += 1
         absent = [k for k in STATE_KINDS if k not in parts]
@@ -306,6 +450,7 @@ class SlotAssembler:
             self.recent.popitem(last=False)
         if self.fleet is None:
             self.fleet = frozenset(int(i) for i in inp.uavs.ids.tolist())
+        self._served(slot)
         return ReadySlot(inp, tuple(missing), p.first, p.complete, int(uav_src["slot"]))
 
 
@@ -358,7 +503,10 @@ class Daemon:
         self.env = os.environ if env is None else env
         self.keys = Keys.from_config(cfg.bus)
         self.log = structlog.get_logger("edgesched.serve").bind(cell=cfg.bus.cell)
-        self.queue: queue.Queue = queue.Queue(maxsize=max(cfg.bus.queue_max, 1))
+        self.queues = BoundedQueues(STATE_KINDS, cfg.bus.queue_max, cfg.bus.queue_max_bytes)
+        self.rlog = RateLimitedLog(self._emit_rejected, cfg.bus.log_interval_s)
+        self.limits = Limits.from_config(cfg)
+        self.commands_clamped = 0
         self.lock = threading.RLock()   # the assembler reports errors while the loop holds it
         self.errors: Counter[str] = Counter({k: 0 for k in ERROR_KINDS})
         self.received = 0
@@ -384,8 +532,14 @@ class Daemon:
     def _count(self, err: InputError, key: str | None = None) -> None:
         with self.lock:
             self.errors[err.kind] += 1
-        self.log.warning("rejected", kind=err.kind, key=key, msg_slot=err.slot, field=err.field or None,
-                         error=str(err))
+        self.rlog.add(err.kind, key=key, msg_slot=err.slot, field=err.field or None, error=str(err))
+
+    def _emit_rejected(self, kind: str, count: int, **fields: Any) -> None:
+        """One log line for ``count`` rejections of ``kind`` (the fields are the last one's)."""
+        if kind == "queue_dropped":
+            self.log.error("queue_dropped", count=count, **fields)
+        else:
+            self.log.warning("rejected", kind=kind, count=count, **fields)
 
     def _loop_error(self, err: InputError) -> None:
         self._count(err, self.keys.state(err.topic) if err.topic in STATE_KINDS else None)
@@ -406,12 +560,12 @@ class Daemon:
             except Exception as exc:  # noqa: BLE001 - never let a message kill the callback thread
                 self._count(InputError("bad_json", f"undecodable sample: {exc}", topic=kind), key)
                 return
-            try:
-                self.queue.put_nowait((kind, obj))
-            except queue.Full:
+            dropped = self.queues.put(kind, obj, len(sample.payload))
+            if dropped:
                 with self.lock:
-                    self.queue_dropped += 1
-                self.log.error("queue_full", key=key, msg_slot=obj.get("slot"), queue_max=self.cfg.bus.queue_max)
+                    self.queue_dropped += dropped
+                self.rlog.add("queue_dropped", key=key, queue_max=self.cfg.bus.queue_max,
+                              queue_max_bytes=self.cfg.bus.queue_max_bytes)
         return callback
 
     def _on_status(self, query: Any) -> None:
@@ -422,12 +576,24 @@ class Daemon:
             self.log.error("status_reply_failed", error=str(exc))
 
     # ---------------------------------------------------------------- status
+    def current_state(self, now: float | None = None) -> str:
+        """``starting|serving|stalled|stopping``: stalled when parts were accepted but no slot
+        was served for ``bus.stall_deadlines`` slot deadlines."""
+        with self.lock:
+            if self.state != "serving":
+                return self.state
+            since = self.assembler.waiting_since
+            now = time.monotonic() if now is None else now
+            stall = self.cfg.bus.stall_deadlines * self.assembler.deadline_s
+            return "stalled" if since is not None and now - since >= stall else "serving"
+
     def status(self) -> dict[str, Any]:
+        state = self.current_state()
         with self.lock:
             errors = {k: v for k, v in sorted(self.errors.items())}
             a = self.assembler
             return {
-                "cell": self.cfg.bus.cell, "key_base": self.keys.base, "state": self.state,
+                "cell": self.cfg.bus.cell, "key_base": self.keys.base, "state": state,
                 "version": __version__, "pid": os.getpid(), "config_hash": config_hash(self.cfg),
                 "stages": self.choice.as_dict(), "seed": self.seed, "model": self.model,
                 "uptime_s": round(time.monotonic() - self.t_start, 3),
@@ -437,6 +603,8 @@ class Daemon:
                 "late_parts": {k: a.late.get(k, 0) for k in STATE_KINDS},
                 "missing_parts": {k: a.missing.get(k, 0) for k in STATE_KINDS},
                 "last_slot": self.last_slot, "endpoints": self.endpoints,
+                "last_served": a.last_run, "slot_jumps": a.jumps, "commands_clamped": self.commands_clamped,
+                "queued": {k: n for k, (n, _) in self.queues.sizes().items()},
             }
 
     # ---------------------------------------------------------------- signals
@@ -444,10 +612,7 @@ class Daemon:
         if not self.stop_event.is_set():
             self.stop_reason = reason
             self.stop_event.set()
-            try:
-                self.queue.put_nowait(_STOP)
-            except queue.Full:
-                pass
+            self.queues.wake()
 
     def _install_signals(self) -> dict[int, Any]:
         old: dict[int, Any] = {}
@@ -484,6 +649,8 @@ class Daemon:
                 return 0
             conf = zenoh_config(self.bus, self.cfg.bus, "daemon")
             self.endpoints = configured_endpoints(conf)
+            for ep in check_listeners(conf, self.bus.insecure):
+                self.log.warning("insecure_listener", endpoint=ep, note="--insecure: no TLS beyond loopback")
             session = open_session(self.bus, self.cfg.bus, "daemon")
             pubs = Publishers(session)
             pubs.declare(self.keys.offload, "assignments")
@@ -525,6 +692,7 @@ class Daemon:
                     session.close()
                 except Exception:  # noqa: BLE001
                     pass
+            self.rlog.flush(force=True)      # the counts of the last interval
             if writer is not None:
                 writer.close()
             if self.pipeline is not None:
@@ -538,28 +706,30 @@ class Daemon:
         poll = self.cfg.bus.poll_ms / 1e3
         last_wd = 0.0
         last_activity = time.monotonic()
+        shown = "serving"
         while not self.stop_event.is_set():
             now = time.monotonic()
             if wd is not None and now - last_wd >= wd:
                 sd_notify("WATCHDOG=1", self.env)
                 last_wd = now
+            self.rlog.flush()
+            state = self.current_state(now)
+            if state != shown:
+                shown = state
+                if state == "stalled":
+                    self.log.warning("stalled", last_served=self.assembler.last_run,
+                                     waited_s=round(now - (self.assembler.waiting_since or now), 3))
+                    sd_notify(f"STATUS=stalled {self.keys.base}: no slot served for "
+                              f"{self.cfg.bus.stall_deadlines} deadlines", self.env)
             dl = self.assembler.next_deadline()
             timeout = poll if dl is None else min(poll, max(0.0, dl + self.assembler.deadline_s - now))
-            try:
-                item = self.queue.get(timeout=timeout)
-            except queue.Empty:
-                item = None
-            while item is not None:
-                if item is _STOP:
-                    break
+            item = self.queues.get(timeout)
+            while item is not None and not self.stop_event.is_set():
                 kind, obj = item
                 with self.lock:
-                    self.assembler.add(kind, obj, time.monotonic())
+                    self.assembler.add(kind, obj, time.monotonic(), time.time())
                 last_activity = time.monotonic()
-                try:
-                    item = self.queue.get_nowait()
-                except queue.Empty:
-                    item = None
+                item = self.queues.get(0.0)
             if self.stop_event.is_set():
                 break
             with self.lock:
@@ -607,6 +777,7 @@ class Daemon:
                 self.log.error("slot_failed", error=f"{type(exc).__name__}: {exc}", exc_info=True)
                 return
             for u in res.assignments["uavs"]:
+                self._keep_in_limits(u)
                 pubs.put_obj(self.keys.uav(u["id"]), "uav_command", u)
             a_bytes = pubs.put_obj(self.keys.offload, "assignments", res.assignments)
             m_bytes = pubs.put_obj(self.keys.metrics, "metrics", res.metrics)
@@ -627,6 +798,18 @@ class Daemon:
                           objective=round(m["objective"], 4), latency_ms=last["latency_ms"], total_ms=last["total_ms"],
                           missing=list(rs.missing) or None)
             sd_notify(f"STATUS=serving {self.keys.base}: {self.slots_served} slots, last {inp.slot}", self.env)
+
+    def _keep_in_limits(self, u: dict[str, Any]) -> None:
+        """A commanded position is always inside the flight box (the stages keep it there; a
+        command that is not is pulled in, counted and logged, never published as it is)."""
+        pos = (u["x"], u["y"], u["z"])
+        bad = command_violations(pos, None, self.limits)
+        if bad:
+            x, y, z = (round(float(v), 6) for v in clamp_to_box(pos, self.limits))
+            u.update({"x": x, "y": y, "z": z})
+            with self.lock:
+                self.commands_clamped += 1
+            self.log.error("command_clamped", uav=u["id"], was=list(pos), why=bad)
 
     def _write_summary(self) -> None:
         with self.lock:

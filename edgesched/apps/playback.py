@@ -11,6 +11,9 @@ and simulate the UAVs from the daemon's trajectory commands.
 * UAVs (``--uavs simulate``, default): the UAV report published for slot k+1 is the
   commanded position of slot k (the last command received, for a UAV whose command is late);
   slot 0's report is the trace's.  ``--uavs trace`` publishes the trace's reports instead.
+  A simulated UAV never follows a command outside the flight box or beyond one slot's move
+  from where it is (``edgesched.io.limits.command_violations``): it stays put and the command
+  is counted in ``uav_rejected``.
 * ``--loop``: play again and again; slot numbers and times keep increasing.
 * ``--out``: the assignments (and metrics) received, as the in-process replay writes them:
   channels ``assignments`` and ``metrics``, log time = the slot's time, payload bytes as
@@ -33,6 +36,7 @@ import structlog
 from edgesched.core.config import Config
 from edgesched.core.types import Uavs
 from edgesched.io.bus import BusError, BusOptions, Keys, Publishers, daemon_alive, open_session, query_status
+from edgesched.io.limits import Limits, command_violations
 from edgesched.io.messages import INPUT_TOPICS, uavs_to_msg
 from edgesched.io.schemas import InputError, dumps, parse_message
 from edgesched.io.trace import slot_of_time_ns, slot_time_ns
@@ -154,7 +158,8 @@ class Playback:
         self.latency_ms: list[float] = []
         self.counts = {"slots_published": 0, "messages_published": 0, "assignments_received": 0,
                        "metrics_received": 0, "uav_commands_received": 0, "invalid_received": 0,
-                       "timeouts": 0, "uav_stale": 0, "trace_errors": 0, "loops": 0}
+                       "timeouts": 0, "uav_stale": 0, "uav_rejected": 0, "trace_errors": 0, "loops": 0}
+        self.limits = Limits.from_config(cfg)
         self.writer: Any = None
 
     def stop(self) -> None:
@@ -191,10 +196,22 @@ class Playback:
         if kind == "uav":
             uid = int(obj["id"])
             prev = self.commanded.get(uid)
-            if prev is None or prev[0] <= slot:
-                self.commanded[uid] = (slot, np.array([obj["x"], obj["y"], obj["z"]], float))
-            self.cmd_slots.setdefault(slot, set()).add(uid)
+            target = np.array([obj["x"], obj["y"], obj["z"]], float)
             self.counts["uav_commands_received"] += 1
+            if prev is None or prev[0] <= slot:
+                here = prev[1] if prev is not None else self.start_pos.get(uid)
+                if self.fleet is not None and uid not in self.fleet:
+                    bad = [f"UAV {uid} is not in the fleet"]
+                elif not self.t_pub or slot > max(self.t_pub):
+                    bad = [f"slot {slot} has not been published"]
+                else:
+                    bad = command_violations(target, here, self.limits)
+                if bad:
+                    self.counts["uav_rejected"] += 1
+                    log.warning("uav_command_rejected", key=key, uav=uid, msg_slot=slot, why=bad)
+                    return
+                self.commanded[uid] = (slot, target)
+            self.cmd_slots.setdefault(slot, set()).add(uid)
             return
         if kind == "offload":
             t_ns = self.t_ns[slot] = int(round(float(obj["t"]) * 1e9))

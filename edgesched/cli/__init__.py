@@ -14,6 +14,7 @@ COMMANDS = [
     ("replay", "replay"),
     ("serve", "serve"),
     ("serve", "router"),
+    ("zenoh_config", "zenoh_config_cmd"),
     ("record", "record"),
     ("trace", "trace"),
     ("train", "train"),

@@ -32,11 +32,32 @@ def bus_options(fn: Callable[..., Any]) -> Callable[..., Any]:
 
 
 def make_bus_options(mode: str | None, connect: tuple[str, ...], listen: tuple[str, ...], zenoh_config: str | None,
-                     multicast_scouting: bool | None):
+                     multicast_scouting: bool | None, insecure: bool = False):
     from edgesched.io.bus import BusOptions
 
     return BusOptions(mode=mode, connect=tuple(connect), listen=tuple(listen), zenoh_config=zenoh_config,
-                      multicast_scouting=multicast_scouting)
+                      multicast_scouting=multicast_scouting, insecure=insecure)
+
+
+def insecure_option(fn: Callable[..., Any]) -> Callable[..., Any]:
+    return click.option("--insecure", is_flag=True,
+                        help="Allow listening beyond loopback without TLS (refused otherwise; see README "
+                             "\"Security\").")(fn)
+
+
+def refuse_insecure(opts: Any, bus_cfg: Any, role: str) -> None:
+    """A usage error when the session would listen beyond loopback without TLS (no --insecure)."""
+    from edgesched.io.bus import BusError, zenoh_config
+    from edgesched.io.security import check_listeners
+
+    try:
+        conf = zenoh_config(opts, bus_cfg, role)
+    except BusError as exc:
+        raise click.ClickException(str(exc)) from None
+    try:
+        check_listeners(conf, opts.insecure)
+    except BusError as exc:
+        raise click.UsageError(str(exc)) from None
 
 
 @click.command("serve")
@@ -51,11 +72,12 @@ def make_bus_options(mode: str | None, connect: tuple[str, ...], listen: tuple[s
               help="Exit 0 after S seconds without a valid state message.")
 @click.option("--log-level", type=click.Choice(["debug", "info", "warning", "error"]), default="info", show_default=True)
 @click.option("--quiet", "-q", is_flag=True, help="No summary table at exit.")
+@insecure_option
 @cli_errors
 def serve(config_path: str | None, overrides: tuple[str, ...], trajectory: str, resources: str, offload: str,
           macro: str, seed: int, mode: str | None, connect: tuple[str, ...], listen: tuple[str, ...],
           zenoh_config: str | None, multicast_scouting: bool | None, out: str | None, summary_json: str | None,
-          max_slots: int | None, idle_exit: float | None, log_level: str, quiet: bool) -> None:
+          max_slots: int | None, idle_exit: float | None, log_level: str, quiet: bool, insecure: bool) -> None:
     """Run the scheduler daemon on the Zenoh bus.
 
     Subscribes to <prefix>/<cell>/state/{vehicles,tasks,uavs}, runs each slot through the same
@@ -75,7 +97,9 @@ def serve(config_path: str | None, overrides: tuple[str, ...], trajectory: str, 
     except BusError as exc:
         raise click.UsageError(str(exc)) from None
     choice = StageChoice(trajectory=trajectory, resources=resources, offload=offload, macro=macro)
-    daemon = Daemon(cfg, choice, seed=seed, bus=make_bus_options(mode, connect, listen, zenoh_config, multicast_scouting),
+    bus = make_bus_options(mode, connect, listen, zenoh_config, multicast_scouting, insecure)
+    refuse_insecure(bus, cfg.bus, "daemon")
+    daemon = Daemon(cfg, choice, seed=seed, bus=bus,
                     opts=ServeOptions(out=out, summary_json=summary_json, max_slots=max_slots, idle_exit_s=idle_exit,
                                       log_level=log_level, quiet=quiet))
     try:
@@ -98,9 +122,10 @@ def serve(config_path: str | None, overrides: tuple[str, ...], trajectory: str, 
 @click.option("--zenoh-config", "zenoh_config", type=click.Path(dir_okay=False, exists=True), default=None,
               help="Zenoh JSON5 config file.")
 @click.option("--multicast-scouting/--no-multicast-scouting", "multicast_scouting", default=None)
+@insecure_option
 @cli_errors
 def router(config_path: str | None, overrides: tuple[str, ...], listen: tuple[str, ...], connect: tuple[str, ...],
-           zenoh_config: str | None, multicast_scouting: bool | None) -> None:
+           zenoh_config: str | None, multicast_scouting: bool | None, insecure: bool) -> None:
     """Run a Zenoh router (zenoh-python in router mode) until SIGTERM/SIGINT.
 
     For a daemon and its clients in `--mode client`; loopback only by default."""
@@ -116,7 +141,8 @@ def router(config_path: str | None, overrides: tuple[str, ...], listen: tuple[st
     cfg = load_config(config_path, overrides)
     configure_logging("info")
     log = structlog.get_logger("edgesched.router")
-    opts = make_bus_options(None, connect, listen, zenoh_config, multicast_scouting)
+    opts = make_bus_options(None, connect, listen, zenoh_config, multicast_scouting, insecure)
+    refuse_insecure(opts, cfg.bus, "router")
     stop = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())

@@ -371,10 +371,33 @@ class BusConfig:
     multicast_scouting: bool = c(False, IMPL + ": no traffic beyond loopback by default", "",
                                  "Zenoh UDP multicast scouting (default for --[no-]multicast-scouting)")
     gossip_scouting: bool = c(False, IMPL + ": peers connect only where told", "", "Zenoh gossip scouting")
-    max_slot_ahead: int = c(300, IMPL, "slots", "reject state messages this many slots past the last slot run (wrong_slot)")
-    max_candidates: int = c(16, IMPL, "", "tasks messages held per slot until its vehicles arrive to check ids")
-    queue_max: int = c(4096, IMPL, "messages", "validated messages queued for the slot loop; beyond, dropped and counted")
+    max_slot_ahead: int = c(30, IMPL + ": a live stream is a few slots ahead at most; 30 s of backlog at 1 s slots", "slots",
+                            "slot window: a state message is taken for a slot up to this many slots past the last slot "
+                            "served; further ahead it is `wrong_slot` (or part of a jump)", lo=1)
+    max_slot_behind: int = c(10, IMPL + ": a UAV report or tasks message a few slots late", "slots",
+                             "a part this many slots behind the last slot served is late (`late_parts`); further "
+                             "behind it is `wrong_slot` (or part of a jump)")
+    jump_slots: int = c(2, IMPL, "slots",
+                        "consecutive slots (each with vehicles and tasks) outside the window that make the daemon "
+                        "jump to them (1 while the last start has not been confirmed by a second slot)", lo=1)
+    jump_candidates: int = c(8, IMPL + ": bounds the memory held for a jump", "slots",
+                             "slots outside the window remembered as jump candidates (oldest evicted)", lo=1)
+    stall_deadlines: int = c(5, IMPL, "deadlines",
+                             "status `stalled`: messages arrive but no slot was served for this many slot deadlines", lo=1)
+    clock: str = c("trace", IMPL, "",
+                   "`trace`: slots are the publisher's numbering; `wall` (live): a slot must also lie within "
+                   "max_slot_ahead slots of the wall clock, slot = floor((unix time - clock_epoch_s) / fleet.slot_s)")
+    clock_epoch_s: float = c(0.0, IMPL, "s", "`clock = wall`: unix time of slot 0")
+    max_candidates: int = c(4, IMPL, "", "tasks messages held per slot until its vehicles arrive to check ids")
+    queue_max: int = c(1024, IMPL, "messages",
+                       "validated messages queued per state key for the slot loop; beyond, the oldest is dropped "
+                       "(`queue_dropped`)", lo=1)
+    queue_max_bytes: int = c(4 * 1024 * 1024, IMPL + ": 2 × io.max_message_bytes; ~6× as much Python memory", "B",
+                             "payload bytes queued per state key; beyond, the oldest messages are dropped", lo=1)
     recent_slots: int = c(64, IMPL, "slots", "vehicle id sets kept of recent slots to check late tasks messages")
+    log_interval_s: float = c(1.0, IMPL, "s",
+                              "rejected messages are logged at most once per kind per interval, with their count",
+                              lo=0, lo_open=True)
     poll_ms: float = c(50.0, IMPL, "ms", "the slot loop wakes at least this often (deadlines, watchdog, stop)")
     lockstep_timeout_s: float = c(10.0, IMPL, "s", "replay --publish --fast: wait this long for a slot's assignment")
     wait_daemon_s: float = c(15.0, IMPL, "s", "replay --publish: wait this long for the daemon's liveliness token")
@@ -388,6 +411,37 @@ class IoConfig:
     max_message_bytes: int = c(2 * 1024 * 1024, IMPL + ": > 10000 vehicles × ~100 B", "B", "largest accepted JSON message (bus or trace)")
     float_decimals: int = c(6, IMPL, "", "decimals kept for m, m/s, rad, Mb, s in input messages (1e-6)")
     mcap_chunk_bytes: int = c(256 * 1024, IMPL + ": small enough that a cut file loses little", "B", "uncompressed MCAP chunk size (zstd)")
+
+
+@dataclass(frozen=True)
+class LimitsConfig:
+    """Physical range checks on incoming state (``edgesched/io/limits.py``): a message outside
+    them is rejected as ``out_of_range`` by the daemon and the in-process replay."""
+    area_margin_m: float = c(20.0, ASSUME + ": a vehicle just leaving the area before it re-enters", "m",
+                             "vehicle x, y must lie in [-margin, area.size_m + margin]")
+    vehicle_speed_max_mps: float = c(70.0, ASSUME + ": 252 km/h, above any road vehicle", "m/s",
+                                     "largest vehicle speed |(vx, vy)| accepted", lo=0, lo_open=True)
+    max_vehicles: int = c(2000, ASSUME + ": 12 lanes × 300 m at 2 m per vehicle is 1800", "",
+                          "most vehicles accepted in one vehicles message", lo=1)
+    uav_margin_m: float = c(1.0, ASSUME + ": positioning error of a UAV report", "m",
+                            "a UAV report must lie inside the flight box [uav.x/y/z_min/max] widened by this")
+    command_tolerance_m: float = c(0.01, IMPL, "m",
+                                   "the UAV simulator follows a command only inside the flight box and the per-slot "
+                                   "move limits, within this tolerance")
+
+
+@dataclass(frozen=True)
+class SecurityConfig:
+    """Identities of the Zenoh access-control profiles (``edgesched zenoh-config``): certificate
+    common names (mTLS) or user names (usrpwd)."""
+    daemon_identity: str = c("daemon", IMPL, "", "the daemon: the only one that may put on assign/** and metrics, "
+                             "answer status and hold alive/daemon")
+    router_identity: str = c("router", IMPL, "", "certificate name of an `edgesched router`")
+    publisher_identities: list = c(["publisher"], IMPL, "", "state publishers (replay --publish, gateways): put on state/**")
+    recorder_identities: list = c(["recorder"], IMPL, "", "recorders: subscribe only")
+    cert_hosts: list = c(["localhost", "127.0.0.1"], IMPL + ": loopback", "",
+                         "DNS names / IP addresses in the certificates `zenoh-config --make-certs` writes")
+    cert_days: int = c(365, IMPL, "days", "validity of the certificates `zenoh-config --make-certs` writes", lo=1)
 
 
 @dataclass(frozen=True)
@@ -410,6 +464,8 @@ class Config:
     eval: EvalConfig = field(default_factory=EvalConfig)
     bus: BusConfig = field(default_factory=BusConfig)
     io: IoConfig = field(default_factory=IoConfig)
+    limits: LimitsConfig = field(default_factory=LimitsConfig)
+    security: SecurityConfig = field(default_factory=SecurityConfig)
 
 
 class ConfigError(ValueError):
@@ -543,6 +599,7 @@ def validate(cfg: Config) -> None:
         (cfg.lp.capacity_factor > 0, "lp.capacity_factor must be > 0"),
         (cfg.mobility.speed_min_mps <= cfg.mobility.speed_max_mps, "mobility speed bounds reversed"),
         (cfg.tasks.deadline_s > 0, "tasks.deadline_s must be > 0"),
+        (cfg.bus.clock in ("trace", "wall"), "bus.clock must be 'trace' or 'wall'"),
     ]
     for ok, msg in checks:
         if not ok:

@@ -208,6 +208,7 @@ class BusOptions:
     zenoh_config: str | None = None
     multicast_scouting: bool | None = None
     extra: tuple[tuple[str, str], ...] = field(default_factory=tuple)   # (key, json5 value) inserted last
+    insecure: bool = False              # serve/router: allow non-TLS listeners beyond loopback
 
     def as_dict(self) -> dict[str, Any]:
         return {"mode": self.mode, "connect": list(self.connect), "listen": list(self.listen),

@@ -37,7 +37,8 @@ ERROR_KINDS: tuple[str, ...] = (
     "duplicate_id",      # the same vehicle / UAV / task id twice in a message
     "duplicate_message", # a second message of a topic for the same slot
     "missing",           # a slot without its vehicles / tasks (or no UAVs yet)
-    "wrong_slot",        # a message for another slot than the one being assembled / stale
+    "wrong_slot",        # a slot outside the daemon's window (or, in a trace, after its slot) / stale
+    "out_of_range",      # physically impossible state: outside the area / flight box, too fast, too many vehicles
     "truncated",         # an MCAP file cut short
     "corrupt",           # damaged MCAP bytes (bad magic, CRC, framing, decompression)
 )

@@ -35,6 +35,7 @@ from mcap.writer import CompressionType, IndexType, Writer
 from edgesched import __version__
 from edgesched.core.config import Config, ConfigError, IoConfig, from_dict
 from edgesched.core.types import SlotInput
+from edgesched.io.limits import Limits, range_error
 from edgesched.io.messages import INPUT_TOPICS, assemble
 from edgesched.io.schemas import (
     InputError,
@@ -543,6 +544,7 @@ class _SlotGrouper:
         self.failed: set[tuple[int, str]] = set()
         self.last_uavs: dict | None = None
         self.done_upto = -1
+        self.limits = Limits.from_config(cfg)
 
     def _flush(self) -> Iterator[SlotInput | InputError]:
         slot, parts = self.slot, self.parts
@@ -577,6 +579,9 @@ class _SlotGrouper:
             if isinstance(decoded, InputError):
                 raise decoded
             obj = decoded if isinstance(decoded, dict) else parse_message(topic, data, self.max_bytes, topic)
+            bad = range_error(topic, obj, self.limits)
+            if bad is not None:
+                raise bad
         except InputError as exc:
             slot = exc.slot if exc.slot is not None else slot_of_time_ns(t_ns, self.cfg)
             self.failed.add((slot, topic))
