@@ -303,11 +303,12 @@ def profile_config(profile: str, role: str, cfg: Config, *, mode: str | None = N
     use_tls = profile in ("tls", "mtls") or (profile == "usrpwd" and certs_s is not None)
     if use_tls:
         p = cert_paths(certs_s, ident)  # type: ignore[arg-type]
-        tls: dict[str, Any] = {"root_ca_certificate": str(p["ca"]), "verify_name_on_connect": True}
+        tls: dict[str, Any] = {"root_ca_certificate": str(p["ca"]), "verify_name_on_connect": True,
+                               "enable_mtls": profile == "mtls"}
         if listener:
             tls.update({"listen_private_key": str(p["key"]), "listen_certificate": str(p["cert"])})
         if profile == "mtls":
-            tls.update({"enable_mtls": True, "connect_private_key": str(p["key"]), "connect_certificate": str(p["cert"])})
+            tls.update({"connect_private_key": str(p["key"]), "connect_certificate": str(p["cert"])})
         transport["link"] = {"protocols": ["tls"], "tls": tls}
     if profile == "usrpwd":
         up: dict[str, Any] = {}
