@@ -114,6 +114,39 @@ def test_the_wall_clock_window_in_live_mode():
     assert s.run(0.0) == [50]
 
 
+def test_a_jump_candidate_is_kept_as_its_bytes_and_parsed_only_for_a_jump():
+    from edgesched.io.schemas import dumps, leading_slot, parse_message
+
+    s = Asm()
+    serve_slots(s, range(3))
+    # a payload whose leading slot is outside the window is turned away unparsed (here: not even JSON)
+    junk = b'{"slot":5000,"t":0.0,"vehicles":[ not json'
+    assert leading_slot(junk) == 5000 and s.a.add_raw("vehicles", 5000, junk, 4.0)
+    assert s.a.add_raw("tasks", 5000, dumps(tasks(5000, [1])), 4.0)
+    assert s.a.candidates[5000].msgs["vehicles"] == [(None, junk)]            # alone it cannot jump: never parsed
+    for kind, obj in (("vehicles", veh(5001, [1])), ("tasks", tasks(5001, [1]))):
+        assert s.a.add_raw(kind, 5001, dumps(obj), 4.0)
+    assert s.a.jumps == 0 and s.a.candidates[5000].msgs["vehicles"] == []     # checked for the jump: forgotten
+    assert s.kinds() == ["wrong_slot"] * 4
+    assert not s.a.add_raw("vehicles", 3, dumps(veh(3, [1])), 4.0)            # inside: parse it and add() it
+    for slot in (1000, 1001):
+        for kind, obj in (("vehicles", veh(slot, [1, 2, 3])), ("tasks", tasks(slot, [1, 2])), ("uavs", uavs(slot, [0, 1]))):
+            raw = dumps(obj)
+            if slot == 1000:
+                assert s.a.add_raw(kind, slot, raw, 5.0) and s.a.candidates[1000].msgs[kind] == [(None, raw)]
+            else:
+                s.a.add(kind, parse_message(kind, raw), 5.0, raw=raw)
+    (a, b) = s.a.due(5.0)
+    assert (a.inp.slot, b.inp.slot) == (1000, 1001) and a.complete and s.a.jumps == 1
+    assert a.inp.vehicles.ids.tolist() == [1, 2, 3] and a.inp.tasks.size_mb.tolist() == [1.0, 1.0, 0.0]
+    # tasks that came before their slot's vehicles, checked when the vehicles come
+    for slot in (2000, 2001):
+        for kind, obj in (("tasks", tasks(slot, [1, 9])), ("tasks", tasks(slot, [1, 2])), ("vehicles", veh(slot, [1, 2]))):
+            raw = dumps(obj)
+            s.a.add(kind, parse_message(kind, raw), 6.0, raw=raw)
+    assert [r.inp.tasks.size_mb.tolist() for r in s.a.due(7.0)] == [[1.0, 1.0], [1.0, 1.0]]   # no UAV report: at the deadline
+
+
 def test_a_jump_holds_bounded_memory():
     s = Asm()
     serve_slots(s, range(3))
@@ -126,6 +159,24 @@ def test_a_jump_holds_bounded_memory():
         s2.add("vehicles", veh(5000 + 7 * k, [1, 2]), float(k))
     assert len(s2.a.pending) == s2.cfg.bus.jump_candidates
     assert s2.kinds() == ["wrong_slot"] * (100 - s2.cfg.bus.jump_candidates)
+
+
+def test_a_flood_before_the_first_slot_never_pushes_out_the_real_one():
+    s = Asm()
+    flood = iter(range(5000, 10 ** 6, 7))
+    for k in range(20):
+        s.add("vehicles", veh(next(flood), [1, 2]), k * 0.01)
+    # a few more between the parts of slot 0 (its parts come together; the loop takes small
+    # messages first), many after its second part: a slot whose parts keep coming stays
+    s.add("vehicles", veh(0, [1, 2, 3]), 0.3)
+    for k in range(s.cfg.bus.jump_candidates - 2):
+        s.add("vehicles", veh(next(flood), [1, 2]), 0.3 + k * 0.001)
+    s.add("tasks", tasks(0, [1, 2, 3]), 0.4)
+    for k in range(50):
+        s.add("vehicles", veh(next(flood), [1, 2]), 0.4 + k * 0.001)
+    s.add("uavs", uavs(0, [0, 1]), 0.45)
+    assert s.run(0.45) == [0]
+    assert set(s.kinds()) == {"wrong_slot"} and s.a.pending == {}
 
 
 # ------------------------------------------------------------------ physical ranges
@@ -193,14 +244,28 @@ def test_replay_rejects_out_of_range_trace_messages(tmp_path):
 
 
 # ------------------------------------------------------------------ bounded queues, bounded logs
-def test_bounded_queues_drop_the_oldest_per_key_and_keep_arrival_order():
+def test_bounded_queues_drop_the_oldest_per_key_and_give_the_smallest_first():
     q = BoundedQueues(["a", "b"], max_items=3, max_bytes=100)
-    assert [q.put("a", i, 10) for i in range(5)] == [0, 0, 0, 1, 1]       # by count
-    q.put("b", "b0", 1)
-    assert q.put("a", "big", 95) == 3                  # by bytes: everything older of "a" goes
-    assert q.dropped == {"a": 5, "b": 0}
-    assert [q.get(0) for _ in range(3)] == [("b", "b0"), ("a", "big"), None]
+    assert [q.put("a", i, 10) for i in range(5)] == [0, 0, 0, 1, 1]       # by count: 0 and 1 go
+    q.put("b", "b0", 10)
+    q.put("b", "b1", 1)
+    assert [q.get(0) for _ in range(5)] == [("b", "b1"), ("a", 2), ("a", 3), ("a", 4), ("b", "b0")]
+    assert q.get(0) is None
+    q.put("a", "old", 10)
+    q.put("b", "b2", 5)
+    assert q.put("a", "big", 95) == 1                  # by bytes: nothing older is as large: the newcomer goes
+    q.put("a", "mid", 60)
+    assert q.put("a", "mid2", 60) == 1                 # the oldest at least as large: "mid"
+    assert q.dropped == {"a": 4, "b": 0}
+    assert [q.get(0) for _ in range(4)] == [("b", "b2"), ("a", "old"), ("a", "mid2"), None]
     assert q.put("a", "huge", 1000) == 0 and q.get(0) == ("a", "huge")     # one message always fits
+    for i in range(10000):                             # a long flood: dropped entries do not pile up
+        q.put("a", i, 1000)
+    assert len(q) == 1 and len(q._heap) < 200 and q.get(0) == ("a", 9999)
+    q.put("a", "small", 10)                            # a flood of large messages never pushes out a small one
+    for i in range(50):
+        q.put("a", i, 60)
+    assert q.get(0) == ("a", "small") and q.get(0) == ("a", 49) and q.get(0) is None
     t = threading.Timer(0.05, q.wake)
     t.start()
     assert q.get(5.0) is None                          # woken

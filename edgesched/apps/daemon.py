@@ -1,9 +1,11 @@
 """``edgesched serve``: the long-running scheduler daemon on the Zenoh bus.
 
-Threads.  Zenoh's callback threads only parse, validate (``parse_message``, the same JSON
-Schemas as the MCAP traces) and enqueue; ONE slot-loop thread (the main thread) assembles
-slots and runs ``Pipeline.run_slot`` in slot order, publishes, writes files and pings the
-systemd watchdog.  The status queryable answers from a snapshot under a lock.
+Threads.  Zenoh's callback threads only queue the payload in a bounded per-key queue (a Zenoh
+subscriber delivers the samples of all links one at a time: a slow callback would hold back
+every other publisher on the key); ONE slot-loop thread (the main thread) takes them smallest
+first, parses and validates them (``parse_message``, the same JSON Schemas as the MCAP
+traces), assembles slots and runs ``Pipeline.run_slot`` in slot order, publishes, writes files
+and pings the systemd watchdog.  The status queryable answers from a snapshot under a lock.
 
 Slot assembly (:class:`SlotAssembler`).  A slot is run when
 
@@ -31,13 +33,14 @@ could not be assembled moves nothing):
   counted in ``slot_jumps``, the abandoned pending slots in ``slots_dropped``).  Until a start
   is confirmed by a second served slot, one such slot suffices;
 * before the first slot is served every slot is taken (at most ``bus.jump_candidates`` slots
-  pending, the oldest evicted as ``wrong_slot``); the first slot served fixes L and the
-  pending slots outside its window are ``wrong_slot``.
+  pending; beyond, the one with the fewest parts, then the oldest, is evicted as
+  ``wrong_slot``); the first slot served fixes L and the pending slots outside its window are
+  ``wrong_slot``.
 
 Every rejected message is counted by its ``InputError`` kind and logged (at most one line per
 kind per ``bus.log_interval_s``, with the count); it never changes a valid slot:
 
-* ``bad_json`` / ``too_large`` / ``non_finite`` / ``schema``: ``parse_message`` (callback);
+* ``too_large`` (callback) / ``bad_json`` / ``non_finite`` / ``schema``: ``parse_message``;
 * ``wrong_slot``: the slot rules above;
 * ``out_of_range``: outside the area / flight box, too fast, too many vehicles
   (``edgesched.io.limits``);
@@ -46,10 +49,11 @@ kind per ``bus.log_interval_s``, with the count); it never changes a valid slot:
   arrive), a UAV not in the fleet (the UAVs of the first slot);
 * ``duplicate_message``: a second valid message of a kind for a slot (the first is kept).
 
-Memory: the callbacks hand messages to the slot loop through one queue per state key
-(``bus.queue_max`` messages, ``bus.queue_max_bytes`` payload bytes; beyond, the oldest is
-dropped and counted in ``queue_dropped``); the assembler holds at most the window's slots
-and ``bus.jump_candidates`` candidates.  Status ``stalled``: parts were accepted but no slot
+Memory: the callbacks hand raw payloads to the slot loop through one queue per state key
+(``bus.queue_max`` messages, ``bus.queue_max_bytes`` payload bytes; beyond, the oldest message
+at least as large as the newcomer is dropped and counted in ``queue_dropped``; the loop takes
+the smallest first: a flood of large messages never pushes out or holds back a normal one);
+the assembler holds at most the window's slots and ``bus.jump_candidates`` candidates.  Status ``stalled``: parts were accepted but no slot
 has been served for ``bus.stall_deadlines`` deadlines.
 
 Stop rule (SIGTERM / SIGINT): the slot being computed is finished and published; slots not
@@ -91,13 +95,14 @@ from edgesched.io.bus import (
     Keys,
     Publishers,
     configured_endpoints,
-    decode_sample,
+    decode_payload,
     open_session,
+    sample_payload,
     zenoh_config,
 )
 from edgesched.io.limits import Limits, clamp_to_box, command_violations, range_error
 from edgesched.io.messages import assemble, uavs_from_msg, vehicles_from_msg
-from edgesched.io.schemas import ERROR_KINDS, InputError, dumps
+from edgesched.io.schemas import ERROR_KINDS, InputError, dumps, leading_slot, parse_message
 from edgesched.io.security import check_listeners
 from edgesched.pipeline import Pipeline, SlotResult
 
@@ -147,6 +152,31 @@ class _Pending:
         return self.vehicles is not None and self.tasks is not None and self.uavs is not None
 
 
+@dataclass
+class _Cand:
+    """A slot outside the window: its first messages per kind, (parsed message or None, payload
+    or None) — kept as payload bytes and parsed only if they could make a jump."""
+    slot: int
+    first: float
+    msgs: dict[str, list[tuple[dict | None, bytes | None]]] = field(default_factory=dict)
+
+    @property
+    def ready(self) -> bool:
+        return bool(self.msgs.get("vehicles")) and bool(self.msgs.get("tasks"))
+
+
+def _parts(p: Any) -> int:
+    if isinstance(p, _Cand):
+        return sum(1 for v in p.msgs.values() if v)
+    return sum(1 for k in STATE_KINDS if getattr(p, k) is not None)
+
+
+def _weakest(slots: Mapping[int, Any]) -> Any:
+    """The slot to give up when too many are held: the fewest parts, then the oldest (a flood of
+    single messages never pushes out a slot whose parts keep coming)."""
+    return min(slots.values(), key=lambda q: (_parts(q), q.first, q.slot))
+
+
 @dataclass(frozen=True)
 class ReadySlot:
     inp: SlotInput
@@ -167,7 +197,7 @@ class SlotAssembler:
         self.on_error = on_error
         self.limits = Limits.from_config(cfg)
         self.pending: dict[int, _Pending] = {}
-        self.candidates: dict[int, _Pending] = {}   # slots outside the window (a jump, if they follow)
+        self.candidates: dict[int, _Cand] = {}      # slots outside the window (a jump, if they follow)
         self.last_run: int | None = None            # the last slot served (the window's anchor)
         self.run_length = 0                         # slots served since the first slot / the last jump
         self.jumps = 0
@@ -212,20 +242,21 @@ class SlotAssembler:
                 f"{self.last_run + b.max_slot_ahead}] of the last slot served ({self.last_run})")
 
     # ---------------------------------------------------------------- input
-    def add(self, kind: str, obj: dict, now: float, wall: float | None = None) -> None:
+    def add(self, kind: str, obj: dict, now: float, wall: float | None = None, raw: bytes | None = None) -> None:
+        """One validated message; ``raw``: its payload (then a jump candidate keeps only that)."""
         slot = int(obj["slot"])
         where = self.where(slot, wall)
         if where in ("clock", "outside"):
             self._wrong_slot(kind, slot, self._why(slot, where, wall))
-            if where == "outside" and self._valid(kind, obj, slot, report=False):
-                self._candidate(kind, obj, slot, now)
+            if where == "outside":
+                self._candidate(kind, slot, now, obj, raw)
             return
         if not self._valid(kind, obj, slot):
             return
         if where == "late":
             return self._late(kind, obj, slot)
         if slot not in self.pending and where == "open" and len(self.pending) >= self.cfg.bus.jump_candidates:
-            old = min(self.pending.values(), key=lambda q: (q.first, q.slot))
+            old = _weakest(self.pending)
             self._evict(self.pending.pop(old.slot), "evicted: too many slots pending before the first slot served")
         p = self.pending.get(slot)
         if p is None:
@@ -233,6 +264,18 @@ class SlotAssembler:
         if self.waiting_since is None:
             self.waiting_since = now
         self._put(p, kind, obj)
+
+    def add_raw(self, kind: str, slot: int, raw: bytes, now: float, wall: float | None = None) -> bool:
+        """A payload whose leading ``slot`` is known before parsing: if that slot is outside the
+        window it is ``wrong_slot`` and kept unparsed as a jump candidate (True); otherwise
+        nothing happens (False: parse it and :meth:`add` it)."""
+        where = self.where(slot, wall)
+        if where not in ("clock", "outside"):
+            return False
+        self._wrong_slot(kind, slot, self._why(slot, where, wall))
+        if where == "outside":
+            self._candidate(kind, slot, now, None, raw)
+        return True
 
     def _valid(self, kind: str, obj: dict, slot: int, report: bool = True) -> bool:
         """Range, id and fleet checks (errors reported when ``report``)."""
@@ -285,30 +328,58 @@ class SlotAssembler:
             self._wrong_slot("tasks", p.slot, why)
 
     # ---------------------------------------------------------------- jumps
-    def _candidate(self, kind: str, obj: dict, slot: int, now: float) -> None:
-        """Remember a (counted) message outside the window; jump when consecutive slots follow."""
-        p = self.candidates.get(slot)
-        if p is None:
+    def _candidate(self, kind: str, slot: int, now: float, obj: dict | None, raw: bytes | None) -> None:
+        """Remember a (counted) message outside the window; jump when consecutive slots follow.
+        A candidate is parsed and checked only when its slot could take part in a jump."""
+        c = self.candidates.get(slot)
+        if c is None:
             if len(self.candidates) >= self.cfg.bus.jump_candidates:
-                old = min(self.candidates.values(), key=lambda q: (q.first, q.slot))
-                del self.candidates[old.slot]
-            p = self.candidates[slot] = _Pending(slot, now)
+                del self.candidates[_weakest(self.candidates).slot]
+            c = self.candidates[slot] = _Cand(slot, now)
         if self.waiting_since is None:
             self.waiting_since = now
-        accepted = self.accepted
-        self._put(p, kind, obj, quiet=True)
-        self.accepted = accepted      # counted when (if) the jump takes them
-        ready = {s for s, q in self.candidates.items() if q.vehicles is not None and q.tasks is not None}
-        if slot not in ready:
+        kept = c.msgs.setdefault(kind, [])
+        if len(kept) < (max(2, self.cfg.bus.max_candidates) if kind == "tasks" else 2):
+            kept.append((None, raw) if raw is not None else (obj, None))    # the bytes are smaller
+        if not c.ready:
             return
-        a = b = slot
-        while a - 1 in ready:
-            a -= 1
-        while b + 1 in ready:
-            b += 1
         need = self.cfg.bus.jump_slots if self.run_length >= 2 else 1
-        if b - a + 1 >= need:
-            self._jump(a)
+        for _ in range(2):            # a run may shrink once its messages are checked
+            ready = {s2 for s2, q in self.candidates.items() if q.ready}
+            if slot not in ready:
+                return
+            a = b = slot
+            while a - 1 in ready:
+                a -= 1
+            while b + 1 in ready:
+                b += 1
+            if b - a + 1 < need:
+                return
+            run = [self._materialize(self.candidates[s2]) for s2 in range(a, b + 1)]
+            if all(p.vehicles is not None and p.tasks is not None for p in run):
+                return self._jump(a)
+
+    def _materialize(self, c: _Cand) -> _Pending:
+        """Parse and check a candidate's messages (quietly: they were counted as wrong_slot) into
+        a pending slot; the messages that fail are forgotten."""
+        p = _Pending(c.slot, c.first)
+        accepted = self.accepted
+        for kind in ("vehicles", "tasks", "uavs"):         # vehicles first: tasks are checked against them
+            good = []
+            for obj, raw in c.msgs.get(kind, []):
+                if obj is None:
+                    try:
+                        obj = parse_message(kind, raw or b"", max(len(raw or b""), 1), kind)
+                    except InputError:
+                        continue
+                if int(obj["slot"]) != c.slot or not self._valid(kind, obj, c.slot, report=False):
+                    continue
+                self._put(p, kind, obj, quiet=True)
+                if getattr(p, kind) is obj or any(t is obj for t in p.held):
+                    good.append((obj, raw))
+            c.msgs[kind] = [(None, r) if r is not None else (o, None) for o, r in good]
+        self.accepted = accepted      # counted when (if) the jump takes them
+        return p
 
     def _jump(self, start: int) -> None:
         abandoned = sum(1 for q in self.pending.values() if q.vehicles is not None or q.tasks is not None or q.held)
@@ -318,10 +389,12 @@ class SlotAssembler:
         self.run_length = 0
         self.jumps += 1
         hi = start - 1 + self.cfg.bus.max_slot_ahead
-        for s2, q in sorted(self.candidates.items()):
+        for s2, c in sorted(self.candidates.items()):
             if start <= s2 <= hi:
-                self.pending[s2] = q
-                self.accepted += sum(1 for k in STATE_KINDS if getattr(q, k) is not None)
+                q = self._materialize(c)
+                if q.vehicles is not None or q.tasks is not None or q.uavs is not None or q.held:
+                    self.pending[s2] = q
+                    self.accepted += _parts(q)
         self.candidates.clear()
 
     def _duplicate(self, kind: str, slot: int, why: str = "") -> None:
@@ -544,7 +617,7 @@ class Daemon:
     def _loop_error(self, err: InputError) -> None:
         self._count(err, self.keys.state(err.topic) if err.topic in STATE_KINDS else None)
 
-    # ---------------------------------------------------------------- zenoh callbacks (parse, validate, enqueue)
+    # ---------------------------------------------------------------- zenoh callbacks (copy, enqueue)
     def _on_state(self, kind: str) -> Callable[[Any], None]:
         key = self.keys.state(kind)
         max_bytes = self.cfg.io.max_message_bytes
@@ -553,20 +626,39 @@ class Daemon:
             with self.lock:
                 self.received += 1
             try:
-                obj = decode_sample(sample, kind, max_bytes, kind)
+                payload, encoding, size = sample_payload(sample, max_bytes, kind)
             except InputError as exc:
                 self._count(exc, key)
                 return
             except Exception as exc:  # noqa: BLE001 - never let a message kill the callback thread
                 self._count(InputError("bad_json", f"undecodable sample: {exc}", topic=kind), key)
                 return
-            dropped = self.queues.put(kind, obj, len(sample.payload))
+            dropped = self.queues.put(kind, (payload, encoding), size)
             if dropped:
                 with self.lock:
                     self.queue_dropped += dropped
                 self.rlog.add("queue_dropped", key=key, queue_max=self.cfg.bus.queue_max,
                               queue_max_bytes=self.cfg.bus.queue_max_bytes)
         return callback
+
+    def _take(self, kind: str, item: tuple[Any, Any]) -> None:
+        """Parse and validate one queued payload (slot loop), then hand it to the assembler."""
+        try:
+            data = item[0] if isinstance(item[0], bytes) else item[0].to_bytes()
+            slot = leading_slot(data)
+            if slot is not None:
+                with self.lock:
+                    if self.assembler.add_raw(kind, slot, data, time.monotonic(), time.time()):
+                        return        # outside the window: counted, kept unparsed as a jump candidate
+            obj = decode_payload(data, item[1], kind, self.cfg.io.max_message_bytes, kind)
+        except InputError as exc:
+            self._count(exc, self.keys.state(kind))
+            return
+        except Exception as exc:  # noqa: BLE001 - one message must not stop the daemon
+            self._count(InputError("bad_json", f"undecodable payload: {exc}", topic=kind), self.keys.state(kind))
+            return
+        with self.lock:
+            self.assembler.add(kind, obj, time.monotonic(), time.time(), raw=data)
 
     def _on_status(self, query: Any) -> None:
         try:
@@ -724,16 +816,21 @@ class Daemon:
             dl = self.assembler.next_deadline()
             timeout = poll if dl is None else min(poll, max(0.0, dl + self.assembler.deadline_s - now))
             item = self.queues.get(timeout)
+            ready: list[ReadySlot] = []
             while item is not None and not self.stop_event.is_set():
-                kind, obj = item
-                with self.lock:
-                    self.assembler.add(kind, obj, time.monotonic(), time.time())
+                self._take(*item)
                 last_activity = time.monotonic()
+                with self.lock:
+                    ready = self.assembler.due(time.monotonic())
+                if ready:
+                    break             # run what is complete before parsing the rest
                 item = self.queues.get(0.0)
             if self.stop_event.is_set():
+                self.dropped_at_stop += len(ready)
                 break
-            with self.lock:
-                ready = self.assembler.due(time.monotonic())
+            if not ready:
+                with self.lock:
+                    ready = self.assembler.due(time.monotonic())
             for rs in ready:
                 if self.stop_event.is_set():
                     self.dropped_at_stop += 1

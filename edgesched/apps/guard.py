@@ -1,10 +1,14 @@
 """Bounded memory and bounded logs for the daemon's input path.
 
-:class:`BoundedQueues`: one FIFO per state key between the Zenoh callbacks and the slot
-loop, each bounded in messages and in payload bytes; when a key's queue is full its oldest
-messages are dropped (and counted), so a flood on one key costs a bounded amount of memory
-and never holds back another key.  :meth:`BoundedQueues.get` returns the oldest message over
-all keys (arrival order is kept).
+:class:`BoundedQueues`: one queue of raw payloads per state key between the Zenoh callbacks
+(which only copy the bytes: a Zenoh subscriber delivers the samples of every link one at a
+time, so a slow callback would hold back the other publishers on the same key, and Zenoh
+would buffer the backlog) and the slot loop, which parses and validates them.  Each key's
+queue is bounded in messages and in payload bytes; beyond, the oldest message at least as
+large as the newcomer is dropped (and counted), so a flood on one key costs a bounded amount
+of memory and a flood of large messages never pushes out a small one.  :meth:`get` returns
+the smallest queued message first (then the oldest): a flood of large messages delays a
+normal one by at most one parse.
 
 :class:`RateLimitedLog`: rejected messages are logged at most once per kind per interval;
 a line carries ``count``, the number of rejections of that kind it stands for (the first of
@@ -14,9 +18,10 @@ The sum of ``count`` over the lines is the number of rejections.
 
 from __future__ import annotations
 
+import heapq
 import threading
 import time
-from collections import deque
+from collections import OrderedDict
 from typing import Any, Callable, Hashable, Iterable
 
 
@@ -24,8 +29,9 @@ class BoundedQueues:
     def __init__(self, keys: Iterable[Hashable], max_items: int, max_bytes: int) -> None:
         self.max_items = max(int(max_items), 1)
         self.max_bytes = max(int(max_bytes), 1)
-        self._q: dict[Hashable, deque] = {k: deque() for k in keys}
+        self._q: dict[Hashable, OrderedDict[int, tuple[Any, int]]] = {k: OrderedDict() for k in keys}
         self._bytes: dict[Hashable, int] = {k: 0 for k in self._q}
+        self._heap: list[tuple[int, int, Hashable]] = []     # (bytes, seq, key); dropped entries are skipped
         self._seq = 0
         self._cond = threading.Condition()
         self._woken = False
@@ -34,30 +40,44 @@ class BoundedQueues:
     def put(self, key: Hashable, item: Any, nbytes: int) -> int:
         """Enqueue; returns how many old messages of ``key`` were dropped to make room."""
         n = 0
+        nbytes = int(nbytes)
         with self._cond:
             q = self._q[key]
-            q.append((self._seq, item, int(nbytes)))
+            q[self._seq] = (item, nbytes)
+            heapq.heappush(self._heap, (nbytes, self._seq, key))
             self._seq += 1
-            self._bytes[key] += int(nbytes)
+            self._bytes[key] += nbytes
             while len(q) > 1 and (len(q) > self.max_items or self._bytes[key] > self.max_bytes):
-                _, _, b = q.popleft()
-                self._bytes[key] -= b
+                # the oldest message at least as large as the newcomer (possibly the newcomer)
+                victim = next(s for s, (_, b) in q.items() if b >= nbytes)
+                self._bytes[key] -= q.pop(victim)[1]
                 n += 1
             self.dropped[key] += n
+            live = sum(len(v) for v in self._q.values())
+            if len(self._heap) > 4 * live + 64:      # forget the dropped entries
+                self._heap = [(b, s, k) for k, v in self._q.items() for s, (_, b) in v.items()]
+                heapq.heapify(self._heap)
             self._cond.notify()
         return n
 
+    def _pop(self) -> tuple[Hashable, Any] | None:
+        while self._heap:
+            _, seq, key = heapq.heappop(self._heap)
+            hit = self._q[key].pop(seq, None)
+            if hit is not None:
+                self._bytes[key] -= hit[1]
+                return key, hit[0]
+        return None
+
     def get(self, timeout: float | None = None) -> tuple[Hashable, Any] | None:
-        """The oldest message over all keys, waiting at most ``timeout`` s (None: no message, or woken)."""
+        """The smallest (then oldest) queued message, waiting at most ``timeout`` s (None: no
+        message, or woken)."""
         end = None if timeout is None else time.monotonic() + max(timeout, 0.0)
         with self._cond:
             while True:
-                heads = [(q[0][0], k) for k, q in self._q.items() if q]
-                if heads:
-                    _, k = min(heads)
-                    _, item, b = self._q[k].popleft()
-                    self._bytes[k] -= b
-                    return k, item
+                hit = self._pop()
+                if hit is not None:
+                    return hit
                 if self._woken:
                     self._woken = False
                     return None

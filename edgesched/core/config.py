@@ -381,7 +381,8 @@ class BusConfig:
                         "consecutive slots (each with vehicles and tasks) outside the window that make the daemon "
                         "jump to them (1 while the last start has not been confirmed by a second slot)", lo=1)
     jump_candidates: int = c(8, IMPL + ": bounds the memory held for a jump", "slots",
-                             "slots outside the window remembered as jump candidates (oldest evicted)", lo=1)
+                             "slots held outside the window (jump candidates) or before the first slot served; "
+                             "beyond, the one with the fewest parts, then the oldest, is dropped", lo=1)
     stall_deadlines: int = c(5, IMPL, "deadlines",
                              "status `stalled`: messages arrive but no slot was served for this many slot deadlines", lo=1)
     clock: str = c("trace", IMPL, "",

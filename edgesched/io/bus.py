@@ -192,10 +192,28 @@ def check_encoding(encoding: Any, schema_name: str, topic: str) -> None:
 
 def decode_sample(sample: Any, schema_name: str, max_bytes: int, topic: str) -> dict[str, Any]:
     """A received ``zenoh.Sample`` → validated dict, or raise :class:`InputError`."""
+    payload, encoding, _ = sample_payload(sample, max_bytes, topic)
+    return decode_payload(payload, encoding, schema_name, max_bytes, topic)
+
+
+def sample_payload(sample: Any, max_bytes: int, topic: str) -> tuple[Any, Any, int]:
+    """(payload, encoding, size) of a PUT sample no larger than ``max_bytes``, without copying
+    or parsing (the payload stays Zenoh's buffer), or raise :class:`InputError` (``schema``
+    for a DELETE, ``too_large``)."""
     if sample.kind != zenoh.SampleKind.PUT:
         raise InputError("schema", "a DELETE sample carries no message", topic=topic)
-    check_encoding(sample.encoding, schema_name, topic)
-    return parse_message(schema_name, sample.payload.to_bytes(), max_bytes, topic)
+    size = len(sample.payload)
+    if size > max_bytes:
+        raise InputError("too_large", f"payload of {size} bytes exceeds the limit of {max_bytes} bytes", topic=topic)
+    return sample.payload, sample.encoding, size
+
+
+def decode_payload(payload: Any, encoding: Any, schema_name: str, max_bytes: int, topic: str) -> dict[str, Any]:
+    """A payload (bytes or ``zenoh.ZBytes``) + its encoding → validated dict, or raise
+    :class:`InputError`."""
+    check_encoding(encoding, schema_name, topic)
+    data = payload if isinstance(payload, (bytes, bytearray, str)) else payload.to_bytes()
+    return parse_message(schema_name, data, max_bytes, topic)
 
 
 # ------------------------------------------------------------------ session set-up

@@ -309,6 +309,19 @@ def _schema_error(name: str, obj: Any, topic: str | None) -> InputError | None:
 
 DEFAULT_MAX_BYTES: int = IoConfig().max_message_bytes
 
+# ``{"slot":<integer>,`` at the very start: the first key of the top-level object (canonical
+# JSON sorts keys, so every message of the project starts so).
+_LEADING_SLOT = re.compile(rb'\s*\{\s*"slot"\s*:\s*(0|[1-9][0-9]{0,15})\s*[,}]')
+
+
+def leading_slot(payload: bytes) -> int | None:
+    """The slot of a payload whose first key is ``"slot"`` (an integer), read without parsing
+    the rest; None when the payload does not start so.  Lets the daemon turn away a message
+    for a slot outside its window without parsing a large payload (the payload's other
+    ``"slot"`` keys, if any, would make it invalid JSON for a schema anyway)."""
+    m = _LEADING_SLOT.match(payload)
+    return int(m.group(1)) if m else None
+
 
 def parse_message(name: str, payload: bytes | str, max_bytes: int | None = None,
                   topic: str | None = None) -> dict[str, Any]:
