@@ -162,3 +162,15 @@ def test_check_encoding():
         check_encoding("application/json;edgesched.Tasks", "uavs", "uavs")
     with pytest.raises(InputError, match="not JSON"):
         check_encoding("image/png", "uavs", "uavs")
+
+
+def test_the_daemon_bounds_what_zenoh_reassembles(tmp_path):
+    cfg = Config()
+    for role in ("daemon", "router"):
+        conf = zenoh_config(BusOptions(), cfg.bus, role)
+        assert json.loads(conf.get_json("transport/link/rx/max_message_size")) == cfg.bus.zenoh_max_message_bytes
+    assert cfg.bus.zenoh_max_message_bytes > cfg.io.max_message_bytes     # too_large is still counted below it
+    f = tmp_path / "z.json5"
+    f.write_text('{transport: {link: {rx: {max_message_size: 12345}}}}')
+    conf = zenoh_config(BusOptions(zenoh_config=str(f)), cfg.bus, "daemon")
+    assert json.loads(conf.get_json("transport/link/rx/max_message_size")) == 12345

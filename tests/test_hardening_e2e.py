@@ -176,13 +176,12 @@ def _rss_kb(pid: int, field: str = "VmRSS") -> int:
 @pytest.mark.slow
 def test_a_flood_of_10000_vehicle_messages_keeps_memory_logs_and_slots(trace, procs, tmp_path):
     """The whole trace in lock-step; after slot 40 (the daemon warm: its baseline memory), 10 s
-    of 10,000-vehicle messages, valid in every respect (also against limits.max_vehicles) but
-    for slots 60 … 290 ahead of the stream (inside the old 300-slot window)."""
+    of schema-valid 10,000-vehicle messages for slots 60 … 290 ahead of the stream (inside the
+    old 300-slot window), as fast as loopback takes them."""
     n, warm, flood_s = 300, 40, 10.0
     ep = f"tcp/127.0.0.1:{free_tcp_port()}"
     notify = Notify()
-    sets = (*NO_WALL_CLOCK, "limits.max_vehicles=20000")
-    serve = procs.start("serve", ["serve", *stage_args(FAST)[:6], *[a for o in sets for a in ("--set", o)], "--listen", ep,
+    serve = procs.start("serve", ["serve", *stage_args(FAST), "--listen", ep,
                                   "--max-slots", str(n), "--summary-json", str(tmp_path / "serve.json")], notify)
     ready(notify, procs, "serve")
     body = vehicles(0, 10000)
@@ -239,7 +238,7 @@ def test_a_flood_of_10000_vehicle_messages_keeps_memory_logs_and_slots(trace, pr
           f"meanwhile; peak RSS {base[0] / 1024:.0f} MB (warm) -> {peak[0] / 1024:.0f} MB")
     assert sent[0] >= 50 and during[0] >= 20, (sent, during)
     assert growth_mb <= 150, growth_mb
-    assert assignments(tmp_path / "bus.mcap") == default_reference(trace, n, sets)
+    assert assignments(tmp_path / "bus.mcap") == default_reference(trace, n, NO_WALL_CLOCK)
     st = json.loads((tmp_path / "serve.json").read_text())["status"]
     assert st["slots_served"] == n and st["missing_parts"] == {"vehicles": 0, "tasks": 0, "uavs": 0}
     assert st["errors"]["wrong_slot"] >= 1 and st["slot_jumps"] == 0

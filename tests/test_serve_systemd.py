@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from helpers import is_loopback
+from helpers import free_tcp_port, is_loopback
 
 from edgesched.core.config import Config, load, repo_root
 from edgesched.io.bus import BusOptions, zenoh_config
@@ -89,3 +89,44 @@ def test_example_configs_load_and_stay_on_loopback():
     assert json.loads(conf.get_json("mode")) == "peer"
     assert json.loads(conf.get_json("scouting/multicast/enabled")) is False
     assert json.loads(conf.get_json("scouting/gossip/enabled")) is False
+
+
+def test_the_unit_uses_the_mtls_profile_with_its_credentials():
+    from edgesched.io.security import profile_config
+
+    d = directives(UNIT.read_text())
+    creds = dict(c.split(":", 1) for c in d["LoadCredential"])
+    assert creds == {n: f"/etc/edgesched/certs/{n}" for n in ("ca.pem", "daemon.pem", "daemon-key.pem")}
+    shipped = json.loads("".join(line for line in ZENOH.read_text().splitlines(True) if not line.lstrip().startswith("//")))
+    # the file is what `edgesched zenoh-config --profile mtls --role daemon` writes for the credentials directory
+    assert shipped == profile_config("mtls", "daemon", load(TOML), certs="/run/credentials/edgesched.service")
+    tls = shipped["transport"]["link"]["tls"]
+    assert {Path(v).name for k, v in tls.items() if isinstance(v, str)} == set(creds)
+    assert shipped["access_control"]["enabled"] is True and shipped["access_control"]["default_permission"] == "deny"
+
+
+def test_the_units_zenoh_config_serves_mtls_clients_only(tmp_path):
+    """The shipped file with the credentials directory pointed at certificates of
+    `zenoh-config --make-certs`: a daemon session opens, a publisher with its certificate
+    connects, a client without one does not."""
+    import zenoh
+
+    from edgesched.io.security import make_certs, profile_config
+
+    cfg = load(TOML)
+    creds = tmp_path / "credentials"
+    make_certs(creds, ["daemon", "publisher"], cfg.security.cert_hosts)
+    port = free_tcp_port()
+    text = ZENOH.read_text().replace("/run/credentials/edgesched.service", str(creds)).replace(":7447", f":{port}")
+    (tmp_path / "zenoh.json5").write_text(text)
+    daemon = zenoh.open(zenoh_config(BusOptions(zenoh_config=str(tmp_path / "zenoh.json5")), cfg.bus, "daemon"))
+    try:
+        def client(profile: str):
+            conf = profile_config(profile, "publisher", cfg, certs=creds, connect=[f"tls/127.0.0.1:{port}"])
+            return zenoh.Config.from_json5(json.dumps({**conf, "connect": {"endpoints": conf["connect"]["endpoints"],
+                                                                         "timeout_ms": 2000}}))
+        zenoh.open(client("mtls")).close()
+        with pytest.raises(zenoh.ZError):
+            zenoh.open(client("tls"))
+    finally:
+        daemon.close()

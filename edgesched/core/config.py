@@ -396,6 +396,9 @@ class BusConfig:
     queue_max_bytes: int = c(4 * 1024 * 1024, IMPL + ": 2 × io.max_message_bytes; ~6× as much Python memory", "B",
                              "payload bytes queued per state key; beyond, the oldest messages are dropped", lo=1)
     recent_slots: int = c(64, IMPL, "slots", "vehicle id sets kept of recent slots to check late tasks messages")
+    zenoh_max_message_bytes: int = c(8 * 1024 * 1024, IMPL + ": 4 × io.max_message_bytes (Zenoh's default: 1 GiB)", "B",
+                                     "serve/router: Zenoh drops a larger message before reassembling it "
+                                     "(transport/link/rx/max_message_size, unless the Zenoh config sets it)", lo=1)
     log_interval_s: float = c(1.0, IMPL, "s",
                               "rejected messages are logged at most once per kind per interval, with their count",
                               lo=0, lo_open=True)

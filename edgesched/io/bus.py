@@ -291,6 +291,8 @@ def zenoh_config(opts: BusOptions, bus: BusConfig, role: str = "daemon") -> zeno
         put("scouting/multicast/enabled", bool(bus.multicast_scouting))
     if not from_file or _unset(conf, "scouting/gossip/enabled", default):
         put("scouting/gossip/enabled", bool(bus.gossip_scouting))
+    if role in ("daemon", "router") and (not from_file or _unset(conf, "transport/link/rx/max_message_size", default)):
+        put("transport/link/rx/max_message_size", int(bus.zenoh_max_message_bytes))
     for key, value in opts.extra:
         try:
             conf.insert_json5(key, value)
