@@ -67,11 +67,13 @@ def stage_args(stages: tuple[str, str, str]) -> list[str]:
 
 
 @functools.lru_cache(maxsize=None)
-def reference(trace: str, stages: tuple[str, str, str], n: int) -> tuple[tuple[int, bytes], ...]:
-    """The in-process replay's assignments (log time, payload), as `edgesched replay` runs it."""
+def reference(trace: str, stages: tuple[str, str, str], n: int,
+              sets: tuple[str, ...] | None = None) -> tuple[tuple[int, bytes], ...]:
+    """The in-process replay's assignments (log time, payload), as `edgesched replay` runs it
+    (config overrides ``sets``, default ``overrides(stages)``)."""
     out = Path(tempfile.mkdtemp()) / "ref.mcap"
     choice = StageChoice(trajectory=stages[0], resources=stages[1], macro=stages[2])
-    run_replay(trace, load(None, list(overrides(stages))), choice, seed=0, slots=n, out=out,
+    run_replay(trace, load(None, list(overrides(stages) if sets is None else sets)), choice, seed=0, slots=n, out=out,
                stage_options={"resources": {"learn": False, "seed": 0}, "macro": {"mode": "replay"}})
     return tuple(assignments(out))
 
@@ -286,7 +288,11 @@ def test_malformed_flood_does_not_disturb_valid_slots(trace, procs, tmp_path):
     port = free_tcp_port()
     ep = f"tcp/127.0.0.1:{port}"
     notify = Notify()
-    serve = procs.start("serve", ["serve", *stage_args(FAST), "--listen", ep, "--idle-exit", "120"], notify)
+    # the junk names the slot served last; the daemon may be several slots further when it
+    # comes: a wide late zone keeps its slots late (checked for ids), never outside the window
+    sets = (*overrides(FAST), "bus.max_slot_behind=1000")
+    serve = procs.start("serve", ["serve", *stage_args(FAST)[:6], *[a for o in sets for a in ("--set", o)],
+                                  "--listen", ep, "--idle-exit", "120"], notify)
     ready(notify, procs, "serve")
     keys = Keys()
     groups = 60
@@ -339,7 +345,7 @@ def test_malformed_flood_does_not_disturb_valid_slots(trace, procs, tmp_path):
     assert status["slots_served"] == n and status["slot_failures"] == 0 and status["queue_dropped"] == 0
     assert status["late_parts"] == {"vehicles": 0, "tasks": 0, "uavs": 0}
     assert status["missing_parts"] == {"vehicles": 0, "tasks": 0, "uavs": 0}
-    assert assignments(tmp_path / "bus.mcap") == list(reference(trace, FAST, n))
+    assert assignments(tmp_path / "bus.mcap") == list(reference(trace, FAST, n, sets))
     serve.send_signal(signal.SIGTERM)
     assert procs.wait("serve", serve, 60) == 0, procs.log("serve")
     err = (tmp_path / "serve.err").read_text().splitlines()
