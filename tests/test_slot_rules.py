@@ -244,12 +244,12 @@ def test_replay_rejects_out_of_range_trace_messages(tmp_path):
 
 
 # ------------------------------------------------------------------ bounded queues, bounded logs
-def test_bounded_queues_drop_the_oldest_per_key_and_give_the_smallest_first():
+def test_bounded_queues_drop_the_oldest_per_key_and_keep_arrival_order():
     q = BoundedQueues(["a", "b"], max_items=3, max_bytes=100)
     assert [q.put("a", i, 10) for i in range(5)] == [0, 0, 0, 1, 1]       # by count: 0 and 1 go
     q.put("b", "b0", 10)
     q.put("b", "b1", 1)
-    assert [q.get(0) for _ in range(5)] == [("b", "b1"), ("a", 2), ("a", 3), ("a", 4), ("b", "b0")]
+    assert [q.get(0) for _ in range(5)] == [("a", 2), ("a", 3), ("a", 4), ("b", "b0"), ("b", "b1")]
     assert q.get(0) is None
     q.put("a", "old", 10)
     q.put("b", "b2", 5)
@@ -257,15 +257,12 @@ def test_bounded_queues_drop_the_oldest_per_key_and_give_the_smallest_first():
     q.put("a", "mid", 60)
     assert q.put("a", "mid2", 60) == 1                 # the oldest at least as large: "mid"
     assert q.dropped == {"a": 4, "b": 0}
-    assert [q.get(0) for _ in range(4)] == [("b", "b2"), ("a", "old"), ("a", "mid2"), None]
+    assert [q.get(0) for _ in range(4)] == [("a", "old"), ("b", "b2"), ("a", "mid2"), None]
     assert q.put("a", "huge", 1000) == 0 and q.get(0) == ("a", "huge")     # one message always fits
-    for i in range(10000):                             # a long flood: dropped entries do not pile up
-        q.put("a", i, 1000)
-    assert len(q) == 1 and len(q._heap) < 200 and q.get(0) == ("a", 9999)
     q.put("a", "small", 10)                            # a flood of large messages never pushes out a small one
-    for i in range(50):
+    for i in range(10000):
         q.put("a", i, 60)
-    assert q.get(0) == ("a", "small") and q.get(0) == ("a", 49) and q.get(0) is None
+    assert q.get(0) == ("a", "small") and q.get(0) == ("a", 9999) and q.get(0) is None
     t = threading.Timer(0.05, q.wake)
     t.start()
     assert q.get(5.0) is None                          # woken

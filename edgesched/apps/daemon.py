@@ -2,8 +2,9 @@
 
 Threads.  Zenoh's callback threads only queue the payload in a bounded per-key queue (a Zenoh
 subscriber delivers the samples of all links one at a time: a slow callback would hold back
-every other publisher on the key); ONE slot-loop thread (the main thread) takes them smallest
-first, parses and validates them (``parse_message``, the same JSON Schemas as the MCAP
+every other publisher on the key); ONE slot-loop thread (the main thread) takes them in
+arrival order, turns away a payload whose leading slot is outside the window unparsed,
+parses and validates the others (``parse_message``, the same JSON Schemas as the MCAP
 traces), assembles slots and runs ``Pipeline.run_slot`` in slot order, publishes, writes files
 and pings the systemd watchdog.  The status queryable answers from a snapshot under a lock.
 
@@ -51,8 +52,8 @@ kind per ``bus.log_interval_s``, with the count); it never changes a valid slot:
 
 Memory: the callbacks hand raw payloads to the slot loop through one queue per state key
 (``bus.queue_max`` messages, ``bus.queue_max_bytes`` payload bytes; beyond, the oldest message
-at least as large as the newcomer is dropped and counted in ``queue_dropped``; the loop takes
-the smallest first: a flood of large messages never pushes out or holds back a normal one);
+at least as large as the newcomer is dropped and counted in ``queue_dropped``: a flood of
+large messages never pushes out a normal one);
 the assembler holds at most the window's slots and ``bus.jump_candidates`` candidates.  Status ``stalled``: parts were accepted but no slot
 has been served for ``bus.stall_deadlines`` deadlines.
 

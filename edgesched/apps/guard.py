@@ -1,14 +1,13 @@
 """Bounded memory and bounded logs for the daemon's input path.
 
 :class:`BoundedQueues`: one queue of raw payloads per state key between the Zenoh callbacks
-(which only copy the bytes: a Zenoh subscriber delivers the samples of every link one at a
+(which only queue the payload: a Zenoh subscriber delivers the samples of every link one at a
 time, so a slow callback would hold back the other publishers on the same key, and Zenoh
-would buffer the backlog) and the slot loop, which parses and validates them.  Each key's
-queue is bounded in messages and in payload bytes; beyond, the oldest message at least as
-large as the newcomer is dropped (and counted), so a flood on one key costs a bounded amount
-of memory and a flood of large messages never pushes out a small one.  :meth:`get` returns
-the smallest queued message first (then the oldest): a flood of large messages delays a
-normal one by at most one parse.
+would buffer the backlog) and the slot loop, which parses and validates them in arrival order
+(:meth:`get`: the oldest over all keys).  Each key's queue is bounded in messages and in
+payload bytes; beyond, the oldest message at least as large as the newcomer is dropped (and
+counted), so a flood on one key costs a bounded amount of memory and a flood of large
+messages never pushes out a small one.
 
 :class:`RateLimitedLog`: rejected messages are logged at most once per kind per interval;
 a line carries ``count``, the number of rejections of that kind it stands for (the first of
@@ -18,7 +17,6 @@ The sum of ``count`` over the lines is the number of rejections.
 
 from __future__ import annotations
 
-import heapq
 import threading
 import time
 from collections import OrderedDict
@@ -31,20 +29,18 @@ class BoundedQueues:
         self.max_bytes = max(int(max_bytes), 1)
         self._q: dict[Hashable, OrderedDict[int, tuple[Any, int]]] = {k: OrderedDict() for k in keys}
         self._bytes: dict[Hashable, int] = {k: 0 for k in self._q}
-        self._heap: list[tuple[int, int, Hashable]] = []     # (bytes, seq, key); dropped entries are skipped
         self._seq = 0
         self._cond = threading.Condition()
         self._woken = False
         self.dropped: dict[Hashable, int] = {k: 0 for k in self._q}
 
     def put(self, key: Hashable, item: Any, nbytes: int) -> int:
-        """Enqueue; returns how many old messages of ``key`` were dropped to make room."""
+        """Enqueue; returns how many messages of ``key`` were dropped to make room."""
         n = 0
         nbytes = int(nbytes)
         with self._cond:
             q = self._q[key]
             q[self._seq] = (item, nbytes)
-            heapq.heappush(self._heap, (nbytes, self._seq, key))
             self._seq += 1
             self._bytes[key] += nbytes
             while len(q) > 1 and (len(q) > self.max_items or self._bytes[key] > self.max_bytes):
@@ -53,24 +49,20 @@ class BoundedQueues:
                 self._bytes[key] -= q.pop(victim)[1]
                 n += 1
             self.dropped[key] += n
-            live = sum(len(v) for v in self._q.values())
-            if len(self._heap) > 4 * live + 64:      # forget the dropped entries
-                self._heap = [(b, s, k) for k, v in self._q.items() for s, (_, b) in v.items()]
-                heapq.heapify(self._heap)
             self._cond.notify()
         return n
 
     def _pop(self) -> tuple[Hashable, Any] | None:
-        while self._heap:
-            _, seq, key = heapq.heappop(self._heap)
-            hit = self._q[key].pop(seq, None)
-            if hit is not None:
-                self._bytes[key] -= hit[1]
-                return key, hit[0]
-        return None
+        heads = [(next(iter(q)), k) for k, q in self._q.items() if q]
+        if not heads:
+            return None
+        seq, key = min(heads)
+        item, b = self._q[key].pop(seq)
+        self._bytes[key] -= b
+        return key, item
 
     def get(self, timeout: float | None = None) -> tuple[Hashable, Any] | None:
-        """The smallest (then oldest) queued message, waiting at most ``timeout`` s (None: no
+        """The oldest queued message over all keys, waiting at most ``timeout`` s (None: no
         message, or woken)."""
         end = None if timeout is None else time.monotonic() + max(timeout, 0.0)
         with self._cond:
