@@ -29,7 +29,7 @@ from edgesched.core.contracts import (
 from edgesched.core.rng import slot_rng
 from edgesched.core.types import Allocation, Links, OffloadSolution, Outcome, SlotInput, TrajectoryResult
 from edgesched.macro.registry import POLICIES as MACRO
-from edgesched.model.channels import dbm_to_w, link_rates
+from edgesched.model.channels import allocation_rates, dbm_to_w
 from edgesched.model.energy import flight_energy
 from edgesched.model.links import ShadowState, compute_links
 from edgesched.model.queues import simulate
@@ -113,16 +113,16 @@ class Pipeline:
 
     # ------------------------------------------------------------------ helpers
     def _problem(self, inp: SlotInput, links: Links, alloc: Allocation, e_flight: float) -> tuple[OffloadProblem, np.ndarray]:
-        rates = link_rates(alloc.rb_link, alloc.power_dbm, links.gain_db, self.cfg.channel.rb_bandwidth_hz)
+        rates = allocation_rates(alloc, links.gain_db, self.cfg.channel)
         prob = OffloadProblem(bits=inp.tasks.bits, deadline_s=inp.tasks.deadline_s, rates=rates,
                               power_w=dbm_to_w(alloc.power_dbm), assoc=links.assoc,
                               n_uavs=len(self.uav_ids), e_flight=e_flight)
         return prob, rates
 
     def _solve(self, label: str, prob: OffloadProblem, rates: np.ndarray, alloc: Allocation,
-               q_hat: np.ndarray, lp_ms: list[float]) -> Candidate:
+               q_hat: np.ndarray, lp_ms: list[float], warm: OffloadSolution | None = None) -> Candidate:
         t0 = time.perf_counter()
-        sol = self.offload.solve(prob, q_hat)
+        sol = self.offload.solve(prob, q_hat, warm=warm)
         lp_ms.append((time.perf_counter() - t0) * 1e3)
         return Candidate(label, alloc, rates, prob, sol, simulate(prob, sol.gamma, self.cfg))
 
@@ -169,25 +169,31 @@ class Pipeline:
         macro = self.macro.adjust(MacroInput(inp.slot, veh.ids, size, tasks.deadline_s, links, self.uav_ids,
                                              alloc, rates, drl.solution, drl.outcome))
         timings["macro"] = (time.perf_counter() - t0) * 1e3
-        changed = not (np.array_equal(macro.alloc.rb_link, alloc.rb_link)
+        changed = not (np.array_equal(macro.alloc.cells, alloc.cells)
                        and np.array_equal(macro.alloc.power_dbm, alloc.power_dbm))
 
-        # 6. LP(2 …): Q̂ = the previous iteration's actual FIFO waits (iteration > 0)
-        prev = drl
+        # 6. LP(2 …) (iteration > 0): Q̂ = the previous solution's FIFO waits (paper, envelope), or its
+        #    service order (fifo), on the macro-adjusted allocation when the macro stage changed it
+        fifo = cfg.lp.queue_term == "fifo"
+        prev = plain = drl
+        mprob = mrates = None
         for it in range(1, cfg.lp.iterations):
-            q_prev = self.queues.previous(prev.outcome)
-            cand = self._solve(f"lp{it + 1}", prob, rates, alloc, q_prev, lp_ms)
-            candidates.append(cand)
+            q_prev = self.queues.previous(prev.outcome, prev.problem, prev.solution.gamma)
+            if not fifo:            # fifo: LP(1) is already the fixed point on the unchanged allocation
+                plain = self._solve(f"lp{it + 1}", prob, rates, alloc, q_prev, lp_ms, warm=plain.solution)
+                candidates.append(plain)
             if changed:
-                mprob, mrates = self._problem(inp, links, macro.alloc, e_flight)
-                mc = self._solve(f"macro-lp{it + 1}", mprob, mrates, macro.alloc, q_prev, lp_ms)
-                candidates.append(mc)
-                prev = mc
+                if mprob is None:
+                    mprob, mrates = self._problem(inp, links, macro.alloc, e_flight)
+                prev = self._solve(f"macro-lp{it + 1}", mprob, mrates, macro.alloc, q_prev, lp_ms, warm=prev.solution)
+                candidates.append(prev)
             else:
-                prev = cand
+                prev = plain
         without_macro = min((c for c in candidates if not c.label.startswith("macro")), key=lambda c: c.outcome.objective)
-        # the adjusted allocation is kept only if the objective does not get worse
-        final = min(candidates, key=lambda c: c.outcome.objective)
+        if cfg.pipeline.final == "best":    # never worse than without the macro stage, by construction
+            final = min(candidates, key=lambda c: c.outcome.objective)
+        else:                               # Algorithm 1: LP(2)'s ratios on the (macro-adjusted) allocation
+            final = prev
         timings["lp"] = float(np.sum(lp_ms))
         self.queues.record(size, links.assoc, final.solution.gamma, final.outcome)
 

@@ -20,11 +20,18 @@ def _r(x: float) -> float:
     return float(round(float(x), OUT_DECIMALS)) + 0.0   # + 0.0 turns -0.0 into 0.0
 
 
+def cell_list(row: np.ndarray) -> list[list[int]]:
+    """One link's cells as ``[[rb, time units], …]`` (RBs ascending, only those it holds)."""
+    r = np.flatnonzero(row)
+    return [[int(i), int(n)] for i, n in zip(r.tolist(), row[r].tolist())]
+
+
 def assignments(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Links, alloc: Allocation,
                 sol: OffloadSolution, out: Outcome, macro: MacroResult, macro_policy: str, final_label: str,
                 changed: bool, uav_ids: np.ndarray, cfg_hash: str, stages: dict[str, str]) -> dict[str, Any]:
     """The slot's ``edgesched.Assignments`` message: deterministic, no timings."""
-    owner = alloc.rb_link
+    cells = alloc.cells
+    labels = out.labels()
     vehicles = []
     for m, vid in enumerate(inp.vehicles.ids.tolist()):
         u = int(links.assoc[m])
@@ -32,8 +39,8 @@ def assignments(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: 
             "id": int(vid),
             "size_mb": _r(inp.tasks.size_mb[m]),
             "uav": int(uav_ids[u]) if u >= 0 else None,
-            "rbs_v2i": np.flatnonzero(owner == 2 * m).tolist(),
-            "rbs_g2a": np.flatnonzero(owner == 2 * m + 1).tolist(),
+            "cells_v2i": cell_list(cells[m, 0]),
+            "cells_g2a": cell_list(cells[m, 1]),
             "power_dbm_v2i": _r(alloc.power_dbm[m, 0]),
             "power_dbm_g2a": _r(alloc.power_dbm[m, 1]),
             "gamma_local": _r(sol.gamma[m, 0]),
@@ -42,6 +49,7 @@ def assignments(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: 
             "t_pred_s": _r(sol.t_pred[m]),
             "t_sim_s": _r(min(out.t_total[m], 1e9)),
             "success": bool(out.success[m]) if out.active[m] else None,
+            "outcome": labels[m],
         })
     fallback_set = set(traj.info.get("fallback_uavs", []))
     uavs = []
@@ -62,8 +70,9 @@ def assignments(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: 
         "rationale": macro.rationale,
         "info": macro.info,
     }
-    return {"slot": int(inp.slot), "t": _r(inp.t), "config_hash": cfg_hash,
-            "stages": stages, "vehicles": vehicles, "uavs": uavs, "macro": macro_rec}
+    return {"slot": int(inp.slot), "t": _r(inp.t), "config_hash": cfg_hash, "stages": stages,
+            "grid": {"n_rb": int(alloc.n_rb), "time_units": int(alloc.time_units)},
+            "vehicles": vehicles, "uavs": uavs, "macro": macro_rec}
 
 
 def metrics(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Links, out: Outcome, final_label: str,
@@ -79,6 +88,9 @@ def metrics(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Link
         "slot": int(inp.slot),
         "tasks": n_act,
         "successes": int(out.success.sum()),
+        "offered_mb": float(inp.tasks.size_mb.sum()),
+        "served_mb": float(inp.tasks.size_mb[out.success].sum()),
+        "failed_tasks": int((out.dropped & out.active).sum()) if out.dropped is not None else 0,
         "success_rate": float(out.success.sum() / n_act) if n_act else 1.0,
         "mean_delay_s": float(out.t_total[act].mean()) if n_act else 0.0,
         "normalized_delay": float(out.normalized_delay),

@@ -9,10 +9,7 @@ from edgesched.core.types import Links
 from edgesched.model.links import NO_LINK_DB
 from edgesched.resources.ddpg import features as feat
 from edgesched.resources.mapping import (
-    assign_rbs,
-    assign_rbs_fast,
     compute_share,
-    link_quota,
     link_split,
     links_in_use,
     mean_gain_db,
@@ -23,6 +20,8 @@ from edgesched.resources.mapping import (
 
 CFG = Config()
 N_RB = CFG.channel.n_rb
+T = CFG.channel.rb_time_units
+N_CELLS = N_RB * T
 P_MAX = CFG.channel.p_max_dbm
 
 
@@ -41,25 +40,22 @@ def random_links(rng: np.random.Generator, m: int, n_uavs: int = 5) -> tuple[np.
 
 def check_allocation(size, links, r_f, p_norm):
     split = feat.mapping_split(size, links, mean_gain_db(links), CFG)
-    alloc = priority_allocation(r_f, feat.power_dbm(p_norm, CFG), size, links, N_RB, split)
+    alloc = priority_allocation(r_f, feat.power_dbm(p_norm, CFG), size, links, T, split)
     m = size.shape[0]
     use = links_in_use(size, links)
-    owners = alloc.rb_link[alloc.rb_link >= 0]
-    assert alloc.rb_link.shape == (N_RB,)
-    assert owners.size <= N_RB                                  # never more than the 55 RBs
-    assert np.all(alloc.rb_link >= -1) and np.all(alloc.rb_link < 2 * m)
-    counts = alloc.counts(m)                                    # one owner per RB: rb_link is a map
-    assert counts.sum() == owners.size
-    assert np.all(counts[~use] == 0)                           # no RB on a link that is not in use
+    assert alloc.cells.shape == (m, 2, N_RB) and alloc.time_units == T
+    assert np.all(alloc.cells.sum(axis=(0, 1)) <= T)                # never more than the grid's cells per RB
+    counts = alloc.counts()
+    assert np.all(counts[~use] == 0)                                  # no cell on a link that is not in use
     n_use = int(use.sum())
-    if n_use <= N_RB:
-        assert np.all(counts[use] >= 1)                        # every active link gets ≥ 1 RB
-        assert owners.size == (N_RB if n_use else 0)           # all RBs handed out
+    if n_use <= N_CELLS:
+        assert np.all(counts[use] >= 1)                               # every active link gets ≥ 1 cell
+        assert counts.sum() == (N_CELLS if n_use else 0)              # all cells handed out
     else:
-        assert owners.size == N_RB and counts.max() == 1       # one RB each for the top-priority links
+        assert counts.sum() == N_CELLS and counts.max() == 1          # one cell each for the top-priority links
         weight = r_f[:, None] * split
         w, served = weight[use], weight[counts == 1]
-        assert served.min() >= np.sort(w)[::-1][N_RB - 1] - 1e-12
+        assert served.min() >= np.sort(w)[::-1][N_CELLS - 1] - 1e-12
     p = alloc.power_dbm
     assert p.shape == (m, 2)
     assert np.all(p >= CFG.channel.p_min_dbm - 1e-9) and np.all(p <= CFG.channel.p_max_dbm + 1e-9)
@@ -93,8 +89,8 @@ def test_priorities_steer_quotas():
     split = spectral_split(mean_gain_db(links), np.full((10, 2), 23.0), use)
     r_f = np.full(10, 0.1)
     r_f[4] = 0.9
-    q = priority_quota(r_f, split, use, N_RB)
-    assert q.sum() == N_RB
+    q = priority_quota(r_f, split, use, N_CELLS)
+    assert q.sum() == N_CELLS
     assert q[4].sum() == q.sum(axis=1).max() and q[4].sum() > 3 * np.median(q.sum(axis=1))
 
 
@@ -125,13 +121,3 @@ def test_spectral_split_sums_to_one_on_used_links():
     assert np.all(s[~use] == 0)
     one = act & ~use[:, 1]
     assert np.all(s[one, 0] == 1.0)                          # a vehicle without UAV gives V2I all of it
-
-
-@given(st.integers(1, 90), st.integers(0, 2**32 - 1), st.booleans())
-@settings(max_examples=150, deadline=None)
-def test_fast_assignment_equals_reference(m, seed, over):
-    rng = np.random.default_rng(seed)
-    in_use = np.stack([rng.random(m) < 0.8, rng.random(m) < 0.5], axis=1)
-    quota = rng.integers(0, 4, (m, 2)) * in_use if over else link_quota(rng.random((m, 2)), in_use, N_RB)
-    gain = np.round(rng.normal(30, 10, (m, 2, N_RB)), int(rng.integers(0, 2)))   # rounding makes ties
-    assert np.array_equal(assign_rbs_fast(quota, gain), assign_rbs(quota, gain))

@@ -1,4 +1,6 @@
-"""The offloading LP (eq. global_opt) against an independent formulation and brute force."""
+"""The offloading LP (eq. global_opt): the fifo form is exact against the executed FIFO
+queues; every form is checked against the paper's constraints written independently (per
+vehicle, dense rows, another solver), and against a brute-force grid."""
 
 import itertools
 
@@ -6,14 +8,16 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from edgesched.core.config import Config
+from edgesched.core.config import Config, load
 from edgesched.core.contracts import OffloadProblem
 from edgesched.model.energy import compute_energy_per_bit
 from edgesched.model.queues import simulate
-from edgesched.offload.lp import LpOffload, build_lp
+from edgesched.offload.lp import LpOffload
 from edgesched.offload.queue_estimate import QueueEstimator
 
 CFG = Config()
+PAPER = load(None, ["lp.queue_term=paper"])
+NO_DROP = load(None, ["compute.overflow=queue"])
 
 
 def random_problem(rng, m, n_uavs=2, p_zero=0.15, p_norate=0.1):
@@ -85,11 +89,11 @@ def test_lp_matches_independent_formulation(seed):
     m = int(rng.integers(1, 60))
     prob = random_problem(rng, m, n_uavs=int(rng.integers(1, 6)))
     q_hat = rng.uniform(0, 0.3, size=(m, 2))
-    sol = LpOffload(CFG).solve(prob, q_hat)
+    sol = LpOffload(PAPER).solve(prob, q_hat)
     if not (prob.bits > 0).any():
         assert sol.objective == 0.0
         return
-    ref = independent_lp(prob, q_hat, CFG)
+    ref = independent_lp(prob, q_hat, PAPER)
     assert sol.objective == pytest.approx(ref, rel=1e-6, abs=1e-6)
     # the solution is feasible: ratios sum to 1, unusable branches are 0, capacities hold
     g = sol.gamma
@@ -135,8 +139,8 @@ def test_lp_beats_brute_force_grid(seed):
     prob = OffloadProblem(bits=bits, deadline_s=np.ones(2), rates=rng.uniform(1e6, 6e6, (2, 2)),
                           power_w=np.full((2, 2), 0.2), assoc=np.array([0, -1]), n_uavs=1, e_flight=0.0)
     q_hat = rng.uniform(0, 0.2, (2, 2))
-    lp = LpOffload(CFG).solve(prob, q_hat).objective
-    bf = brute_force(prob, q_hat, CFG)
+    lp = LpOffload(PAPER).solve(prob, q_hat).objective
+    bf = brute_force(prob, q_hat, PAPER)
     assert lp <= bf + 1e-7                 # the LP is optimal …
     assert lp >= bf - 0.05 * abs(bf)       # … and the grid gets within its resolution
 
@@ -153,13 +157,76 @@ def test_lp_respects_capacities_under_overload():
     assert np.all(sol.xi_pred >= -1e-9)
 
 
-def test_build_lp_is_sparse_and_sized():
-    rng = np.random.default_rng(3)
-    prob = random_problem(rng, 50, n_uavs=5, p_zero=0.0, p_norate=0.0)
-    lp = build_lp(prob, np.zeros((50, 2)), CFG)
-    assert int(lp["ncol"]) == 250
-    # alloc (3) + local (2) + BS (2) + UAV (2 where associated) + deadline (2) per vehicle + capacities
-    assert lp["index"].size < 20 * 50
+def executed(prob, gamma, cfg=CFG):
+    return simulate(prob, gamma, cfg)
+
+
+@pytest.mark.parametrize("seed", range(25))
+def test_fifo_lp_predicts_the_executed_fifo_times_exactly(seed):
+    """For the order it was solved for, the LP's completion times are the executed FIFO times
+    (eqs. 21–22, ``model.queues.simulate``): per task, and so the objective too."""
+    rng = np.random.default_rng(500 + seed)
+    m = int(rng.integers(1, 70))
+    prob = random_problem(rng, m, n_uavs=int(rng.integers(1, 6)))
+    sol = LpOffload(CFG).solve(prob, rng.uniform(0, 0.3, (m, 2)))
+    out = executed(prob, sol.gamma)
+    act = prob.bits > 0
+    if not act.any():
+        return
+    assert sol.info.get("exact")
+    assert np.abs(out.t_total[act] - sol.t_pred[act]).max() < 1e-6
+    assert not out.dropped.any()                       # the LP keeps every node within its capacity
+    assert out.objective == pytest.approx(sol.objective, rel=1e-5, abs=1e-5)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_fifo_lp_is_never_worse_when_executed_than_the_estimate_lps(seed):
+    """The envelope (and paper) estimates, executed, are what the fifo LP improves on: their
+    order is a feasible point of the fifo LP for that order."""
+    rng = np.random.default_rng(900 + seed)
+    m = int(rng.integers(10, 60))
+    prob = random_problem(rng, m, n_uavs=int(rng.integers(1, 6)), p_norate=0.0)
+    q = np.zeros((m, 2))
+    fifo = executed(prob, LpOffload(CFG).solve(prob, q).gamma).objective
+    env = executed(prob, LpOffload(load(None, ["lp.queue_term=envelope"])).solve(prob, q).gamma).objective
+    assert fifo <= env + 1e-6
+
+
+def test_fifo_finish_times_are_the_paper_queue_delays_by_hand():
+    """Two vehicles on one UAV, everything offloaded there (local is slow): the second part
+    arrives while the first is served and waits for it — eq. 21, by hand."""
+    cp = CFG.compute
+    bits = np.array([1e6, 1e6])
+    rates = np.array([[0.0, 10e6], [0.0, 4e6]])            # arrivals at 0.1 s and 0.25 s if sent whole
+    prob = OffloadProblem(bits=bits, deadline_s=np.ones(2), rates=rates, power_w=np.zeros((2, 2)),
+                          assoc=np.array([0, 0]), n_uavs=1, e_flight=0.0)
+    sol = LpOffload(CFG).solve(prob, np.zeros((2, 2)))
+    g = sol.gamma
+    a = g[:, 1] * bits / rates[:, 1]
+    w = g[:, 1] * bits * cp.cycles_per_bit / cp.f_uav_hz
+    first, second = np.argsort(a)
+    f1 = a[first] + w[first]
+    f2 = max(a[second], f1) + w[second]
+    t_local = g[:, 0] * bits * cp.cycles_per_bit / cp.f_vehicle_hz
+    assert sol.t_pred[first] == pytest.approx(max(f1, t_local[first]), abs=1e-7)
+    assert sol.t_pred[second] == pytest.approx(max(f2, t_local[second]), abs=1e-7)
+
+
+def test_overflow_beyond_a_nodes_capacity_is_dropped_and_fails_the_task():
+    """compute.overflow = drop: a part that would take a node past f Δt / c bits of the slot is
+    dropped in arrival order and its task fails (counted one slot late); ``queue`` lets it wait."""
+    m = 6
+    prob = OffloadProblem(bits=np.full(m, 2e6), deadline_s=np.ones(m), rates=np.array([[5e6 * (k + 1), 0.0] for k in range(m)]),
+                          power_w=np.zeros((m, 2)), assoc=np.full(m, -1), n_uavs=0, e_flight=0.0)
+    gamma = np.tile([0.0, 0.0, 1.0], (m, 1))                  # 12 Mb to the BS, capacity 9 Mb
+    out = executed(prob, gamma)
+    arrive = prob.bits / prob.rates[:, 0]
+    kept = np.argsort(arrive)[:4]                              # 4 × 2 Mb fit in 9 Mb, in arrival order
+    assert set(np.flatnonzero(~out.dropped)) == set(kept.tolist())
+    assert not out.success[out.dropped].any()
+    assert np.allclose(out.xi[out.dropped], CFG.fleet.slot_s)  # a failed task counts one slot late
+    queued = executed(prob, gamma, NO_DROP)
+    assert not queued.dropped.any() and queued.t_total.max() > 1.0
 
 
 def test_queue_estimate_iteration_zero_and_after():
@@ -178,8 +245,16 @@ def test_queue_estimate_iteration_zero_and_after():
     assert q0[0, 1] == pytest.approx(np.mean(out.queue_uav[:2]))
     assert q0[1, 0] == pytest.approx(out.queue_bs[2])
     assert q0[1, 1] == 0.0  # no history for 2 Mb at UAV 0
-    # iteration > 0: the previous iteration's actual waits
-    assert est.previous(out)[:, 0].tolist() == out.queue_bs.tolist()
+    # iteration > 0: the previous iteration's actual waits where the node was used …
+    q1 = est.previous(out, prob, gamma)
+    assert q1[:, 0].tolist() == out.queue_bs.tolist()
+    # … and where it was not, the backlog a part would have met there (not 0: the node is busy)
+    gamma2 = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    out2 = simulate(prob, gamma2, CFG)
+    q2 = est.previous(out2, prob, gamma2)
+    t_arrive = prob.bits[1] / prob.rates[1, 0]
+    busy = max(f for f, a in zip(out2.t_bs[[0, 2]], (gamma2[[0, 2], 2] * prob.bits[[0, 2]] / 5e6)) if a <= t_arrive)
+    assert q2[1, 0] == pytest.approx(max(0.0, busy - t_arrive))
 
 
 def _one_vehicle(q_bs: float):
@@ -191,9 +266,8 @@ def _one_vehicle(q_bs: float):
 def test_paper_queue_term_bounds_t_even_when_the_branch_is_unused():
     # A BS queue estimate of 5 s, local alone takes 2 s.  Paper form: T ≥ Q̂ whatever γ^I is,
     # so T = 5 s.  Envelope: T ≥ γ^I (D/R + Dc/f + Q̂), the LP balances it against local.
-    from edgesched.core.config import load
     prob, q = _one_vehicle(5.0)
-    paper = LpOffload(CFG).solve(prob, q)
+    paper = LpOffload(PAPER).solve(prob, q)
     env = LpOffload(load(None, ["lp.queue_term=envelope"])).solve(prob, q)
     assert paper.t_pred[0] == pytest.approx(5.0, abs=1e-6)
     cp = CFG.compute
@@ -205,6 +279,6 @@ def test_paper_queue_term_bounds_t_even_when_the_branch_is_unused():
     rng = np.random.default_rng(11)
     p2 = random_problem(rng, 30, n_uavs=3)
     q2 = rng.uniform(0, 0.5, size=(30, 2))
-    a = LpOffload(CFG).solve(p2, q2)
+    a = LpOffload(PAPER).solve(p2, q2)
     b = LpOffload(load(None, ["lp.queue_term=envelope"])).solve(p2, q2)
     assert b.objective <= a.objective + 1e-6

@@ -80,6 +80,7 @@ class Summary:
             "uavs": self.uavs,
             "tasks": tasks,
             "success_rate": succ / tasks if tasks else 0.0,
+            "served_bit_share": (sum(m.get("served_mb", 0.0) for m in ms) / offered) if (offered := sum(m.get("offered_mb", 0.0) for m in ms)) else 0.0,
             "mean_delay_s": delay_sum / tasks if tasks else 0.0,
             "mean_normalized_delay": norm_sum / tasks if tasks else 0.0,
             "energy_j": {k: float(np.mean([m["energy_j"][k] for m in ms])) if ms else 0.0
@@ -110,6 +111,7 @@ def format_table(summary: dict[str, Any]) -> str:
         ("vehicles / UAVs", f"{summary['vehicles']} / {summary['uavs']}"),
         ("tasks", f"{summary['tasks']}"),
         ("success rate", f"{summary['success_rate']:.4f}"),
+        ("served-bit share", f"{summary['served_bit_share']:.4f}"),
         ("mean delay", f"{summary['mean_delay_s']:.4f} s"),
         ("mean normalised delay", f"{summary['mean_normalized_delay']:.4f}"),
         ("energy / slot: flight", f"{e['flight']:.1f} J"),

@@ -20,6 +20,7 @@ COMMANDS = [
     ("plot", "plot"),
     ("profile_llm", "profile_llm"),
     ("evaluate", "eval_cmd"),
+    ("bound", "bound"),
     ("config_cmd", "config"),
 ]
 

@@ -121,6 +121,11 @@ class ChannelConfig:
     omega_b: float = c(0.16, PAPER, "", "LoS probability parameter ω_b")
     rician_k_db: float = c(10.0, LAB + " (ricianSim.py)", "dB", "G2A Rician factor K")
 
+    rb_time_units: int = c(10, "3GPP TS 38.214 §8.1.4 / TS 36.213 §14.1.1.4B: NR-/LTE-V2X semi-persistent "
+                              "scheduling reserves resources with a 100 ms resource-reservation interval, so a 1 s "
+                              "slot holds 10 reservation periods; 1 = the frequency-only grid (one owner per RB)",
+                           "", "time units per slot of the time–frequency grid (a cell = one RB for one unit)", lo=1)
+
     @property
     def n_rb(self) -> int:
         """Resource blocks in the band (eq. 7): floor(10 MHz / 180 kHz) = 55."""
@@ -134,6 +139,11 @@ class ComputeConfig:
     f_vehicle_hz: float = c(0.5e9, PAPER, "Hz", "vehicle OBU CPU f_m", lo=0, lo_open=True)
     cycles_per_bit: float = c(1000.0, PAPER, "cycles/bit", "c", lo=0, lo_open=True)
     kappa: float = c(1e-27, PAPER, "", "effective switched capacitance κ")
+    overflow: str = c("drop", PAPER_TEXT + " (eqs. 25–26: a node takes at most f Δt / c bits per slot 'due to the limited "
+                      "computing capacity … and limited queue size'; §V: 'task failures upon overflow')", "",
+                      "drop: a part arriving at a node whose queue already holds f Δt / c bits of the slot is dropped "
+                      "and its task fails (counted as finishing one slot after its deadline); queue: it waits in "
+                      "the FIFO (late, not failed)")
 
 
 @dataclass(frozen=True)
@@ -149,6 +159,10 @@ class FlightConfig:
     rotor_area_m2: float = c(0.503, ZENG, "m²", "rotor disc area A")
     weight_n: float = c(20.0, ZENG, "N", "UAV weight W = m g", lo=0, lo_open=True)
     descent_alpha: float = c(0.3, ASSUME, "", "descent energy recovery α", hi=1.0)
+    model: str = c("rotary-wing", ZENG + ", eq. (12): P(V) = P0 (1 + 3V²/U_tip²) + P_i (√(1 + V⁴/4v0⁴) − V²/2v0²)^½ "
+                   "+ ½ d0 ρ s A V³ — the model the paper cites for eq. (77777); see README, departures", "",
+                   "horizontal flight power: rotary-wing (Zeng et al.'s full model) | paper (eq. 77777 as written: "
+                   "P_hover / (1 + (v/v_ref)²) + c_d v³, which makes cruising at 15 m/s cost 52.5 W against 178.5 W hovering)")
     p_anc_w: float = c(10.0, ASSUME, "W", "ancillary power of onboard electronics")
 
     @property
@@ -206,14 +220,29 @@ class SocpConfig:
 
 @dataclass(frozen=True)
 class LpConfig:
-    iterations: int = c(2, PAPER_TEXT + " (LP → macro → LP)", "", "LP solves per slot (alternating with FIFO simulation)")
-    history_window: int = c(200, IMPL, "", "queue-delay samples kept per node and size bucket")
-    queue_term: str = c("paper", PAPER_TEXT + " (eq. global_opt, con_inf_time, con_uav_time: T ≥ … + Q̂ on every usable branch)", "",
-                        "paper: T_m ≥ (D/R + Dc/f) γ + Q̂ (Q̂ bounds T_m even when γ = 0); envelope: T_m ≥ (D/R + Dc/f + Q̂) γ, "
-                        "the convex envelope of 'Q̂ only if the branch is used'")
+    iterations: int = c(2, PAPER_TEXT + " (Algorithm 1: LP → macro → LP)", "", "LP solves per slot (LP(1), then LP(2) after the macro stage)", lo=1)
+    history_window: int = c(200, IMPL, "", "queue-delay samples kept per node and size bucket (Q̂ of paper / envelope)", lo=1)
+    queue_term: str = c("fifo", PAPER_TEXT + " (eqs. 21–22 FIFO queues; eq. queuing_est alternating optimisation, made exact)", "",
+                        "fifo: for a service order at every node the FIFO finish times are linear epigraph rows (finish ≥ arrival "
+                        "+ work, ≥ predecessor's finish + work); the order is re-derived from the solution until the LP's "
+                        "completion times equal the executed ones; paper: T_m ≥ (D/R + Dc/f) γ + Q̂ (eq. global_opt; Q̂ bounds "
+                        "T_m even when γ = 0); envelope: T_m ≥ (D/R + Dc/f + Q̂) γ")
+    fifo_iterations: int = c(1, IMPL + ": one round keeps the LP within 5 ms at 50 vehicles; a second round lowers the objective by ≈ 2 % at 2.3× the time (benchmarks/lp.py)", "",
+                             "queue_term = fifo: LP solves with re-derived service orders before the order is fixed by "
+                             "constraints (which makes the last solve exact by construction)", lo=1)
+    fifo_epsilon: float = c(1e-6, IMPL, "1/s", "queue_term = fifo: cost per second of every part's finish time, so that "
+                            "finish times sit at their lower bounds")
     capacity_factor: float = c(1.0, PAPER_TEXT + " (con_uav_cap, con_inf_cap: D_max = f Δt / c)", "",
-                               "multiplies the per-slot compute capacities of the LP; > 1 lets the LP queue work "
-                               "past the slot as the FIFO simulation does (see README, evaluation)")
+                               "multiplies the per-slot compute capacities of the LP; with compute.overflow = drop, bits "
+                               "beyond the capacity are dropped in execution", lo=0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    final: str = c("best", IMPL + ": Algorithm 1 takes LP(2)'s ratios (lp2); best keeps the candidate (LP(1) on the "
+                   "resources stage's allocation, LP(2) on it and on the macro-adjusted one) of lowest executed objective, "
+                   "so the macro stage can never make a slot worse than without it", "",
+                   "lp2 | best: which candidate of the slot is executed and published")
 
 
 @dataclass(frozen=True)
@@ -403,6 +432,7 @@ class Config:
     weights: WeightsConfig = field(default_factory=WeightsConfig)
     socp: SocpConfig = field(default_factory=SocpConfig)
     lp: LpConfig = field(default_factory=LpConfig)
+    pipeline: PipelineConfig = field(default_factory=PipelineConfig)
     resources: ResourceConfig = field(default_factory=ResourceConfig)
     llm: LlmConfig = field(default_factory=LlmConfig)
     madqn: MadqnConfig = field(default_factory=MadqnConfig)
@@ -539,7 +569,10 @@ def validate(cfg: Config) -> None:
         (ch.n_rb >= 1, "channel: the band holds no resource block"),
         (cfg.fleet.n_vehicles >= 1 and cfg.fleet.n_uavs >= 0, "fleet sizes must be positive"),
         (cfg.lp.iterations >= 1, "lp.iterations must be >= 1"),
-        (cfg.lp.queue_term in ("paper", "envelope"), "lp.queue_term must be 'paper' or 'envelope'"),
+        (cfg.lp.queue_term in ("fifo", "paper", "envelope"), "lp.queue_term must be 'fifo', 'paper' or 'envelope'"),
+        (cfg.compute.overflow in ("drop", "queue"), "compute.overflow must be 'drop' or 'queue'"),
+        (cfg.pipeline.final in ("lp2", "best"), "pipeline.final must be 'lp2' or 'best'"),
+        (cfg.flight.model in ("rotary-wing", "paper"), "flight.model must be 'rotary-wing' or 'paper'"),
         (cfg.lp.capacity_factor > 0, "lp.capacity_factor must be > 0"),
         (cfg.mobility.speed_min_mps <= cfg.mobility.speed_max_mps, "mobility speed bounds reversed"),
         (cfg.tasks.deadline_s > 0, "tasks.deadline_s must be > 0"),

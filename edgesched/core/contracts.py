@@ -76,9 +76,10 @@ class OffloadProblem:
 class OffloadPolicy(Protocol):
     name: str
 
-    def solve(self, prob: OffloadProblem, q_hat: np.ndarray) -> OffloadSolution:
+    def solve(self, prob: OffloadProblem, q_hat: np.ndarray, warm: OffloadSolution | None = None) -> OffloadSolution:
         """``q_hat`` (M, 2): estimated queue delay Q̂ at the node behind each link —
-        column V2I = the BS, column G2A = the vehicle's UAV (eq. queuing_est)."""
+        column V2I = the BS, column G2A = the vehicle's UAV (eq. queuing_est); ``warm``: the
+        slot's previous solution (the LP's fifo mode starts from its service order)."""
         ...
 
 

@@ -82,17 +82,42 @@ class Links:
 
 @dataclass(frozen=True)
 class Allocation:
-    """Resource blocks and transmit powers (the output of the resources stage).
+    """The slot's time–frequency resource grid and transmit powers (output of the resources
+    stage).
 
-    ``rb_link[r]`` is the link that owns RB ``r`` encoded ``2*m + link``, or -1 if free.
+    The band is divided "into different resource blocks in both frequency and time slots"
+    (paper §II-B): N_RB frequency RBs × ``time_units`` time units per slot.  A *cell* is one
+    RB for one time unit.  ``cells[m, link, r]`` is the number of time units of frequency RB
+    ``r`` held by link ``(m, link)``; every RB holds at most ``time_units`` cells in all
+    (orthogonal links, eq. 7).  Which time units a link gets inside an RB does not matter to the
+    model (fading is constant over the slot, per RB); a link's cells are laid out so that it uses
+    as few RBs at once as it can (``model.channels.link_rates``).  ``time_units = 1`` is the
+    frequency-only grid of one RB per owner.
     """
-    rb_link: np.ndarray      # (N_RB,) int64
+    cells: np.ndarray        # (M, 2, N_RB) int
     power_dbm: np.ndarray    # (M, 2)
+    time_units: int = 1
 
-    def counts(self, n_vehicles: int) -> np.ndarray:
-        """(M, 2) number of RBs held by each link."""
-        owned = self.rb_link[self.rb_link >= 0]
-        return np.bincount(owned, minlength=2 * n_vehicles).reshape(n_vehicles, 2)
+    @property
+    def n_rb(self) -> int:
+        return int(self.cells.shape[2])
+
+    def counts(self) -> np.ndarray:
+        """(M, 2) cells held by each link."""
+        return self.cells.sum(axis=2)
+
+    def used(self) -> np.ndarray:
+        """(N_RB,) cells of each RB in use."""
+        return self.cells.sum(axis=(0, 1))
+
+    def share(self) -> np.ndarray:
+        """(M, 2) each link's share of the grid (its cells / (N_RB · time_units))."""
+        return self.counts() / float(self.n_rb * self.time_units)
+
+    @classmethod
+    def empty(cls, m: int, n_rb: int, time_units: int, power_dbm: np.ndarray | None = None) -> "Allocation":
+        p = np.zeros((m, 2)) if power_dbm is None else np.asarray(power_dbm, float)
+        return cls(np.zeros((m, 2, n_rb), np.int64), p, int(time_units))
 
 
 @dataclass(frozen=True)
@@ -102,6 +127,7 @@ class OffloadSolution:
     xi_pred: np.ndarray      # (M,) deadline slack ξ predicted by the LP
     objective: float         # LP objective value
     status: str = "optimal"
+    info: dict[str, Any] = field(default_factory=dict)   # solver facts (iterations, exact, …)
 
 
 @dataclass(frozen=True)
@@ -121,3 +147,11 @@ class Outcome:
     e_flight: float          # J
     objective: float         # ω1 Σ T/Tmax + ω2 E + ω3 Σ ξ
     normalized_delay: float  # Σ T_m / T_max over active tasks
+    dropped: np.ndarray | None = None   # (M,) bool: a part was dropped (full queue) or had no link: failed
+
+    def labels(self) -> list[str | None]:
+        """Per vehicle: "served" (on time), "late" (completed after its deadline), "failed"
+        (a part was dropped or could not be sent), None (no task)."""
+        dropped = self.dropped if self.dropped is not None else np.zeros(self.active.shape, bool)
+        return [None if not a else "failed" if d else "served" if s else "late"
+                for a, d, s in zip(self.active.tolist(), dropped.tolist(), self.success.tolist())]

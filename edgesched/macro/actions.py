@@ -4,7 +4,7 @@ parser that recovers every complete action from a reply cut by a budget.
 Reply (``edgesched/schemas/macro_actions.json``)::
 
     {"actions": [{"type": "transfer_rb", "src_vehicle": 4, "src_link": "v2i",
-                  "dst_vehicle": 17, "dst_link": "g2a", "n_rb": 2},
+                  "dst_vehicle": 17, "dst_link": "g2a", "n_cells": 2},
                  {"type": "update_power", "vehicle": 17, "link": "g2a", "power_dbm": 23}],
      "rationale": "…"}
 
@@ -25,7 +25,7 @@ from edgesched.core.config import Config
 
 SCHEMA_FILE = "macro_actions.json"
 TRANSFER, POWER = "transfer_rb", "update_power"
-TRANSFER_FIELDS = ("type", "src_vehicle", "src_link", "dst_vehicle", "dst_link", "n_rb")
+TRANSFER_FIELDS = ("type", "src_vehicle", "src_link", "dst_vehicle", "dst_link", "n_cells")
 POWER_FIELDS = ("type", "vehicle", "link", "power_dbm")
 
 

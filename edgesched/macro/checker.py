@@ -6,8 +6,10 @@ the previous accepted ones, applies the valid ones to a copy and rejects every o
 with a reason code (``REASONS``).  ``check_allocation`` lists every violated invariant of
 an allocation; whatever the input actions, the checker's output satisfies all of them.
 
-Hard rules (paper): an RB transfer leaves its source link with ≥ 1 RB; a power update
-stays within [P_min, P_max].
+Hard rules (paper): an RB transfer leaves its source link with ≥ 1 cell of the
+time–frequency grid (the paper's "at least one RB"); a power update stays within
+[P_min, P_max].  A transfer moves ``n_cells`` cells; it takes the source's cells in the RBs
+best for the destination link (highest gain first, ties → lower RB index).
 """
 
 from __future__ import annotations
@@ -37,10 +39,10 @@ REASONS: dict[str, str] = {
     "unknown_link": "link is not 'v2i' or 'g2a'",
     "no_g2a": "g2a link of a vehicle without an associated UAV",
     "same_link": "source and destination are the same link",
-    "n_rb_not_positive": "n_rb <= 0",
-    "exceeds_band": "n_rb larger than the band's RBs",
-    "empty_source": "the source link holds no RB",
-    "source_exhausted": "the transfer would leave the source link with 0 RBs",
+    "n_cells_not_positive": "n_cells <= 0",
+    "exceeds_band": "n_cells larger than the grid's cells",
+    "empty_source": "the source link holds no cell",
+    "source_exhausted": "the transfer would leave the source link with 0 cells",
     "inactive_destination": "the destination vehicle has no task (size 0)",
     "inactive_vehicle": "power update of a vehicle without a task",
     "power_out_of_range": "power outside [P_min, P_max]",
@@ -113,7 +115,7 @@ def _shape(a: Any, fields: tuple[str, ...]) -> None:
 @dataclass
 class _State:
     """Working copy of the allocation and what earlier actions did."""
-    rb_link: np.ndarray
+    cells: np.ndarray           # (M, 2, N_RB)
     power: np.ndarray
     seen: set = field(default_factory=set)
     sources: set = field(default_factory=set)
@@ -129,7 +131,8 @@ class _Slot:
         self.active = np.asarray(inp.size_mb, float) > 0
         self.has_g2a = np.asarray(inp.links.assoc) >= 0
         self.gain = np.asarray(inp.links.gain_db, float)
-        self.n_rb = int(np.asarray(inp.alloc.rb_link).shape[0])
+        self.n_rb = int(inp.alloc.n_rb)
+        self.n_cells = self.n_rb * int(inp.alloc.time_units)
         self.p_min, self.p_max = float(p_min), float(p_max)
         self.max_actions = max_actions
 
@@ -148,16 +151,15 @@ def _transfer(a: dict, slot: _Slot, st: _State) -> dict[str, Any]:
     _shape(a, TRANSFER_FIELDS)
     sm, sl = slot.vehicle(a, "src_vehicle"), _link_field(a, "src_link")
     dm, dl = slot.vehicle(a, "dst_vehicle"), _link_field(a, "dst_link")
-    n = _int_field(a, "n_rb")
+    n = _int_field(a, "n_cells")
     norm = {"type": TRANSFER, "src_vehicle": int(a["src_vehicle"]), "src_link": LINK_NAMES[sl],
-            "dst_vehicle": int(a["dst_vehicle"]), "dst_link": LINK_NAMES[dl], "n_rb": n}
-    src, dst = 2 * sm + sl, 2 * dm + dl
-    if src == dst:
+            "dst_vehicle": int(a["dst_vehicle"]), "dst_link": LINK_NAMES[dl], "n_cells": n}
+    if (sm, sl) == (dm, dl):
         raise _Reject("same_link", "source and destination are the same link")
     if n <= 0:
-        raise _Reject("n_rb_not_positive", f"n_rb {n} <= 0")
-    if n > slot.n_rb:
-        raise _Reject("exceeds_band", f"n_rb {n} > {slot.n_rb} RBs in the band")
+        raise _Reject("n_cells_not_positive", f"n_cells {n} <= 0")
+    if n > slot.n_cells:
+        raise _Reject("exceeds_band", f"n_cells {n} > {slot.n_cells} cells in the grid")
     slot.usable(sm, sl, "source")
     slot.usable(dm, dl, "destination")
     if not slot.active[dm]:
@@ -165,18 +167,27 @@ def _transfer(a: dict, slot: _Slot, st: _State) -> dict[str, Any]:
     key = tuple(norm.items())
     if key in st.seen:
         raise _Reject("duplicate", "the same transfer was already given")
+    src, dst = 2 * sm + sl, 2 * dm + dl
     if src in st.dests or dst in st.sources:
         raise _Reject("conflict", "a link cannot be both a source and a destination")
-    held = np.flatnonzero(st.rb_link == src)
-    if held.size == 0:
-        raise _Reject("empty_source", "the source link holds no RB")
-    if n >= held.size:
-        raise _Reject("source_exhausted", f"source holds {held.size} RB(s); it must keep >= 1")
-    # move the source RBs best for the destination link (gain, then lower index)
-    g = slot.gain[dm, dl, held]
+    held = st.cells[sm, sl]
+    total = int(held.sum())
+    if total == 0:
+        raise _Reject("empty_source", "the source link holds no cell")
+    if n >= total:
+        raise _Reject("source_exhausted", f"source holds {total} cell(s); it must keep >= 1")
+    # take the source's cells in the RBs best for the destination link (gain, then lower index)
+    rbs = np.flatnonzero(held > 0)
+    g = slot.gain[dm, dl, rbs]
     g = np.where(np.isfinite(g), g, -np.inf)
-    order = np.lexsort((held, -g))
-    st.rb_link[held[order[:n]]] = dst
+    left = n
+    for r in rbs[np.lexsort((rbs, -g))].tolist():
+        take = min(left, int(held[r]))
+        st.cells[sm, sl, r] -= take
+        st.cells[dm, dl, r] += take
+        left -= take
+        if left == 0:
+            break
     st.seen.add(key)
     st.sources.add(src)
     st.dests.add(dst)
@@ -213,7 +224,7 @@ def check_actions(actions: Any, inp: MacroInput, p_min_dbm: float, p_max_dbm: fl
                   max_actions: int | None = None) -> CheckResult:
     """Validate and apply ``actions`` in order to a copy of ``inp.alloc``."""
     slot = _Slot(inp, p_min_dbm, p_max_dbm, max_actions)
-    st = _State(np.asarray(inp.alloc.rb_link, np.int64).copy(), np.asarray(inp.alloc.power_dbm, float).copy())
+    st = _State(np.asarray(inp.alloc.cells, np.int64).copy(), np.asarray(inp.alloc.power_dbm, float).copy())
     accepted: list[dict[str, Any]] = []
     rejected: list[dict[str, Any]] = []
     items: Sequence[Any] = actions if isinstance(actions, (list, tuple)) else [actions]
@@ -234,7 +245,7 @@ def check_actions(actions: Any, inp: MacroInput, p_min_dbm: float, p_max_dbm: fl
                 raise _Reject("unknown_type", f"type {jsonable(kind)!r}")
         except _Reject as rj:
             rejected.append({"action": jsonable(a), "reason": rj.reason, "detail": rj.detail})
-    return CheckResult(Allocation(st.rb_link, st.power), accepted, rejected)
+    return CheckResult(Allocation(st.cells, st.power, inp.alloc.time_units), accepted, rejected)
 
 
 def check(actions: Any, inp: MacroInput, cfg: Config) -> CheckResult:
@@ -246,31 +257,35 @@ def check_allocation(alloc: Allocation, inp: MacroInput, cfg: Config | None = No
     """Every invariant ``alloc`` violates, relative to the slot's original ``inp.alloc``."""
     cfg = cfg or Config()
     bad: list[str] = []
-    rb = np.asarray(alloc.rb_link)
+    c = np.asarray(alloc.cells)
     m_veh = int(np.asarray(inp.vehicle_ids).shape[0])
-    n_rb = int(np.asarray(inp.alloc.rb_link).shape[0])
-    if rb.ndim != 1 or rb.shape[0] != n_rb:
-        bad.append(f"rb_link has shape {rb.shape}, expected ({n_rb},): one owner per RB of the band")
+    shape = np.asarray(inp.alloc.cells).shape
+    if c.shape != shape:
+        bad.append(f"cells has shape {c.shape}, expected {shape}: (vehicles, 2 links, N_RB)")
         return bad
-    if not np.issubdtype(rb.dtype, np.integer):
-        bad.append(f"rb_link dtype {rb.dtype} is not integer")
+    if not np.issubdtype(c.dtype, np.integer):
+        bad.append(f"cells dtype {c.dtype} is not integer")
         return bad
-    if ((rb < -1) | (rb >= 2 * m_veh)).any():
-        bad.append("rb_link holds a code outside [-1, 2M)")
+    if (c < 0).any():
+        bad.append("a link holds a negative number of cells")
         return bad
-    before = inp.alloc.counts(m_veh)
-    after = alloc.counts(m_veh)
-    if int(after.sum()) > n_rb:
-        bad.append(f"{int(after.sum())} RBs allocated > N_RB {n_rb}")
+    t = int(inp.alloc.time_units)
+    if int(alloc.time_units) != t:
+        bad.append(f"time_units {alloc.time_units} != the slot's {t}")
+    over = np.flatnonzero(c.sum(axis=(0, 1)) > t)
+    for r in over.tolist():
+        bad.append(f"RB {r} holds {int(c[:, :, r].sum())} cells > {t} time units")
+    before = inp.alloc.counts()
+    after = alloc.counts()
     lost = np.argwhere((before >= 1) & (after < 1))
     for m, l in lost.tolist():
-        bad.append(f"vehicle {int(inp.vehicle_ids[m])} {LINK_NAMES[l]} held {int(before[m, l])} RB(s) and now holds 0")
+        bad.append(f"vehicle {int(inp.vehicle_ids[m])} {LINK_NAMES[l]} held {int(before[m, l])} cell(s) and now holds 0")
     no_g2a = np.asarray(inp.links.assoc) < 0
     for m in np.flatnonzero(no_g2a & (after[:, G2A] > 0)).tolist():
-        bad.append(f"vehicle {int(inp.vehicle_ids[m])} has g2a RBs but no associated UAV")
+        bad.append(f"vehicle {int(inp.vehicle_ids[m])} has g2a cells but no associated UAV")
     inactive = np.asarray(inp.size_mb, float) <= 0
     for m in np.flatnonzero(inactive & (after.sum(axis=1) > before.sum(axis=1))).tolist():
-        bad.append(f"inactive vehicle {int(inp.vehicle_ids[m])} received RBs")
+        bad.append(f"inactive vehicle {int(inp.vehicle_ids[m])} received cells")
     p = np.asarray(alloc.power_dbm, float)
     if p.shape != (m_veh, 2):
         bad.append(f"power_dbm has shape {p.shape}, expected ({m_veh}, 2)")

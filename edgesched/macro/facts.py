@@ -23,7 +23,7 @@ T_CAP_S = 99.99   # times shown in prompts are capped (an unserved branch may be
 @dataclass(frozen=True)
 class LinkFact:
     link: int            # V2I / G2A
-    n_rb: int
+    n_cells: int         # cells of the time–frequency grid the link holds
     power_dbm: float
     t_branch_s: float    # completion of the branch behind the link (v2i → BS, g2a → UAV)
 
@@ -72,16 +72,15 @@ def failed_mask(inp: MacroInput) -> np.ndarray:
 
 def surplus_mask(inp: MacroInput, slack_s: float) -> np.ndarray:
     out = inp.outcome
-    m = len(inp.vehicle_ids)
     t = np.nan_to_num(np.asarray(out.t_total, float), nan=np.inf, posinf=np.inf)
     t = np.where(np.asarray(out.active, bool), t, 0.0)
-    counts = inp.alloc.counts(m)
+    counts = inp.alloc.counts()
     return (~failed_mask(inp)) & (np.asarray(inp.deadline_s, float) - t >= slack_s) & (counts.max(axis=1) > 1)
 
 
 def _task(inp: MacroInput, m: int, donors_only: bool) -> TaskFact:
     out = inp.outcome
-    counts = inp.alloc.counts(len(inp.vehicle_ids))
+    counts = inp.alloc.counts()
     branch_t = (out.t_bs, out.t_uav)
     usable = [V2I] + ([G2A] if inp.links.assoc[m] >= 0 else [])
     links = tuple(
@@ -98,6 +97,6 @@ def slot_facts(inp: MacroInput, cfg: Config) -> SlotFacts:
     failed = [_task(inp, int(m), donors_only=False) for m in fm]
     surplus = [_task(inp, int(m), donors_only=True) for m in sm]
     failed.sort(key=lambda f: (-f.late_s, f.vehicle))
-    surplus.sort(key=lambda s: (-s.spare_s, -sum(l.n_rb for l in s.links), s.vehicle))
+    surplus.sort(key=lambda s: (-s.spare_s, -sum(l.n_cells for l in s.links), s.vehicle))
     k = max(0, int(cfg.llm.max_listed))
     return SlotFacts(int(inp.slot), tuple(failed[:k]), tuple(surplus[:k]), len(failed), len(surplus))

@@ -36,7 +36,7 @@ def heuristic_actions(inp: MacroInput, cfg: Config, facts: SlotFacts | None = No
     facts = facts or slot_facts(inp, cfg)
     max_actions = int(cfg.llm.max_actions)
     p_max = float(cfg.channel.p_max_dbm)
-    counts = inp.alloc.counts(len(inp.vehicle_ids)).copy()
+    counts = inp.alloc.counts().copy()
     donors = [(s, lf.link) for s in facts.surplus for lf in s.links]
     actions: list[dict[str, Any]] = []
     moved: list[str] = []
@@ -55,7 +55,7 @@ def heuristic_actions(inp: MacroInput, cfg: Config, facts: SlotFacts | None = No
             if give <= 0:
                 continue
             actions.append({"type": TRANSFER, "src_vehicle": s.vehicle, "src_link": LINK_NAMES[dl],
-                            "dst_vehicle": f.vehicle, "dst_link": LINK_NAMES[link], "n_rb": give})
+                            "dst_vehicle": f.vehicle, "dst_link": LINK_NAMES[link], "n_cells": give})
             counts[s.m, dl] -= give
             counts[f.m, link] += give
             need -= give

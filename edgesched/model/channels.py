@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from edgesched.core.config import ChannelConfig, Config
+from edgesched.core.types import Allocation
 
 LIGHT_SPEED = 299_792_458.0
 
@@ -110,21 +111,36 @@ def dbm_to_w(p_dbm: np.ndarray) -> np.ndarray:
     return 10.0 ** ((np.asarray(p_dbm, float) - 30.0) / 10.0)
 
 
-def link_rates(rb_link: np.ndarray, power_dbm: np.ndarray, gain_db: np.ndarray, rb_bandwidth_hz: float) -> np.ndarray:
-    """(M, 2) rate of every link in bit/s for an RB assignment (eq. 7 orthogonal RBs).
+def effective_parallel_rbs(cells: np.ndarray, time_units: int) -> np.ndarray:
+    """(M, 2) k_l = max(1, c_l / T): how many RBs link l uses at once on average when its c_l
+    cells are laid out to overlap in time as little as possible (one RB at a time while c_l ≤ T)."""
+    return np.maximum(1.0, cells.sum(axis=2) / float(time_units))
 
-    A link's power is spread evenly over its RBs; each RB contributes
-    B_rb·log2(1 + SNR_r).  Links without RBs have rate 0.
+
+def link_rates(cells: np.ndarray, power_dbm: np.ndarray, gain_db: np.ndarray, rb_bandwidth_hz: float,
+               time_units: int = 1) -> np.ndarray:
+    """(M, 2) rate of every link in bit/s over the slot's time–frequency grid (eq. V2I_rate and
+    its G2A twin, eq. 7 orthogonal cells):
+
+        R_l = Σ_r (c_{l,r} / T) · B_rb · log2(1 + 10^((P_l − 10 log10 k_l + g_{l,r}) / 10))
+
+    c_{l,r} = cells of RB r held by link l (``Allocation.cells``), T = time units per slot,
+    k_l = ``effective_parallel_rbs``: a link's power P_l is spread evenly over the RBs it uses at
+    the same time.  With T = 1 this is the frequency-only model (a link's power spread over its
+    n RBs, each RB's rate counted in full).  Links without cells have rate 0.
     """
     m_count = power_dbm.shape[0]
-    rates = np.zeros(2 * m_count)
-    owned = np.flatnonzero(rb_link >= 0)
-    if owned.size == 0:
-        return rates.reshape(m_count, 2)
-    link = rb_link[owned]
-    n_rb = np.bincount(link, minlength=2 * m_count)
-    vm, vl = link // 2, link % 2
-    snr_db = power_dbm[vm, vl] - 10.0 * np.log10(n_rb[link]) + gain_db[vm, vl, owned]
-    per_rb = rb_bandwidth_hz * np.log2(1.0 + 10.0 ** (snr_db / 10.0))
-    np.add.at(rates, link, per_rb)
-    return rates.reshape(m_count, 2)
+    rates = np.zeros((m_count, 2))
+    vm, vl, r = np.nonzero(cells)
+    if vm.size == 0:
+        return rates
+    k = effective_parallel_rbs(cells, time_units)
+    snr_db = power_dbm[vm, vl] - 10.0 * np.log10(k[vm, vl]) + gain_db[vm, vl, r]
+    per = cells[vm, vl, r] / float(time_units) * rb_bandwidth_hz * np.log2(1.0 + 10.0 ** (snr_db / 10.0))
+    np.add.at(rates, (vm, vl), per)
+    return rates
+
+
+def allocation_rates(alloc: Allocation, gain_db: np.ndarray, ch: ChannelConfig) -> np.ndarray:
+    """(M, 2) link rates of an allocation (``link_rates`` on its cells and powers)."""
+    return link_rates(alloc.cells, alloc.power_dbm, gain_db, ch.rb_bandwidth_hz, alloc.time_units)

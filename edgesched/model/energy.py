@@ -9,9 +9,20 @@ from edgesched.core.config import Config, FlightConfig
 
 # ------------------------------------------------------------------ UAV flight, eq. (77777)
 def horizontal_power_w(v_xy: np.ndarray, fl: FlightConfig) -> np.ndarray:
-    """P_h(v) = P_hover / (1 + (v / v_ref)²) + c_d v³."""
+    """Horizontal propulsion power at speed v (``flight.model``):
+
+    rotary-wing (Zeng, Xu, Zhang 2019, eq. 12 — the model the paper cites):
+        P(v) = P0 (1 + 3v²/U_tip²) + P_i (√(1 + v⁴/(4 v0⁴)) − v²/(2 v0²))^½ + ½ d0 ρ s A v³
+    paper (eq. 77777 as written):
+        P_h(v) = P_hover / (1 + (v / v_ref)²) + c_d v³
+    Both give P_hover = P0 + P_i at v = 0."""
     v = np.asarray(v_xy, float)
-    return fl.p_hover_w / (1.0 + (v / fl.v0_mps) ** 2) + fl.c_d * v ** 3
+    if fl.model == "paper":
+        return fl.p_hover_w / (1.0 + (v / fl.v0_mps) ** 2) + fl.c_d * v ** 3
+    v2 = v * v
+    blade = fl.p0_w * (1.0 + 3.0 * v2 / fl.u_tip_mps ** 2)
+    induced = fl.pi_w * np.sqrt(np.maximum(np.sqrt(1.0 + v2 * v2 / (4.0 * fl.v0_mps ** 4)) - v2 / (2.0 * fl.v0_mps ** 2), 0.0))
+    return blade + induced + fl.c_d * v * v2
 
 
 def vertical_power_w(v_z: np.ndarray, fl: FlightConfig) -> np.ndarray:

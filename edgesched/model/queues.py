@@ -50,50 +50,93 @@ def transmission_time(gamma_share: np.ndarray, bits: np.ndarray, rate: np.ndarra
     return np.where(np.isnan(t), np.inf, t)
 
 
+def admitted(arrival: np.ndarray, bits: np.ndarray, capacity_bits: float) -> np.ndarray:
+    """(n,) bool: the parts a node's queue takes, in arrival order (ties: input order), while
+    the bits it has taken this slot stay within its capacity f Δt / c (eqs. 25–26); a part
+    that would overflow the queue is dropped whole (later, smaller parts may still fit)."""
+    order = np.argsort(arrival, kind="stable")
+    keep = np.zeros(arrival.shape[0], bool)
+    room = float(capacity_bits) * (1.0 + 1e-9)
+    for i in order.tolist():
+        if not np.isfinite(arrival[i]):
+            continue
+        if bits[i] <= room:
+            keep[i] = True
+            room -= bits[i]
+    return keep
+
+
+def _node(arrival: np.ndarray, bits: np.ndarray, f_hz: float, cycles: float, capacity_bits: float | None
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(finish, wait, dropped) of the parts arriving at one node: admission (``admitted``),
+    then a FIFO server at f over the admitted parts (eqs. 21–22).  Dropped parts never finish."""
+    n = arrival.shape[0]
+    keep = np.isfinite(arrival) if capacity_bits is None else admitted(arrival, bits, capacity_bits)
+    fin, wait = np.full(n, np.inf), np.zeros(n)
+    if keep.any():
+        f, w = fifo(arrival[keep], bits[keep] * cycles / f_hz)
+        fin[keep], wait[keep] = f, w
+    return fin, wait, ~keep
+
+
 def simulate(prob: OffloadProblem, gamma: np.ndarray, cfg: Config) -> Outcome:
-    """Execute ratios ``gamma`` (M, 3) = [γ^o, γ^u, γ^I] on the links of ``prob``."""
+    """Execute ratios ``gamma`` (M, 3) = [γ^o, γ^u, γ^I] on the links of ``prob``.
+
+    Each node (the BS, every UAV) admits the parts arriving at it within its per-slot capacity
+    f Δt / c (``compute.overflow = drop``; ``queue``: no limit) and serves them FIFO.  A task with
+    a dropped part, or a part that must travel over a link without rate, fails: its completion
+    time counts as T_max + Δt (one slot late) in T_m, ξ and the objective."""
     cp = cfg.compute
     bits, m = prob.bits, prob.bits.shape[0]
     g = np.where(gamma > EPS_GAMMA, gamma, 0.0)
     active = bits > 0
+    drop_mode = cp.overflow == "drop"
+    per_slot = cfg.fleet.slot_s / cp.cycles_per_bit
 
     t_local = g[:, LOCAL] * bits * cp.cycles_per_bit / cp.f_vehicle_hz          # T^o
 
-    # BS branch: arrive after V2I transmission, then FIFO at f_I.
+    # BS branch: arrive after V2I transmission, then admission and FIFO at f_I.
     t_bs, q_bs = np.zeros(m), np.zeros(m)
+    dropped = np.zeros(m, bool)
     use = g[:, BS] > 0
     if use.any():
-        arr = transmission_time(g[use, BS], bits[use], prob.rates[use, V2I])
-        svc = g[use, BS] * bits[use] * cp.cycles_per_bit / cp.f_bs_hz
-        fin, wait = fifo(arr, svc)
-        t_bs[use], q_bs[use] = fin, wait
+        idx = np.flatnonzero(use)
+        arr = transmission_time(g[idx, BS], bits[idx], prob.rates[idx, V2I])
+        fin, wait, lost = _node(arr, g[idx, BS] * bits[idx], cp.f_bs_hz, cp.cycles_per_bit,
+                                cp.f_bs_hz * per_slot if drop_mode else None)
+        t_bs[idx], q_bs[idx] = fin, wait
+        dropped[idx] |= lost
 
-    # UAV branch: one FIFO per UAV.
+    # UAV branch: one queue per UAV.
     t_uav, q_uav = np.zeros(m), np.zeros(m)
     use_u = (g[:, UAV] > 0) & (prob.assoc >= 0)
     for u in np.unique(prob.assoc[use_u]):
         idx = np.flatnonzero(use_u & (prob.assoc == u))
         arr = transmission_time(g[idx, UAV], bits[idx], prob.rates[idx, G2A])
-        svc = g[idx, UAV] * bits[idx] * cp.cycles_per_bit / cp.f_uav_hz
-        fin, wait = fifo(arr, svc)
+        fin, wait, lost = _node(arr, g[idx, UAV] * bits[idx], cp.f_uav_hz, cp.cycles_per_bit,
+                                cp.f_uav_hz * per_slot if drop_mode else None)
         t_uav[idx], q_uav[idx] = fin, wait
+        dropped[idx] |= lost
     # A UAV share without an associated UAV cannot be executed.
     lost = (g[:, UAV] > 0) & (prob.assoc < 0)
     t_uav[lost] = np.inf
+    dropped |= lost
 
     t_total = np.maximum(np.maximum(t_local, t_uav), t_bs)
     t_total = np.where(active, t_total, 0.0)
-    success = active & (t_total <= prob.deadline_s + EPS_TIME)
+    dropped &= active
+    dropped |= active & ~np.isfinite(t_total)
+    success = active & ~dropped & (t_total <= prob.deadline_s + EPS_TIME)
 
     finite_rates = np.where(np.isfinite(prob.rates), prob.rates, 0.0)
     e_comp = float(compute_energy(g, bits, cfg).sum())
     e_comm = float(comm_energy(g, bits, finite_rates, prob.power_w).sum())
-    t_for_obj = np.minimum(t_total, 1e3 * prob.deadline_s)   # an unexecutable branch costs a lot, not inf
+    t_for_obj = np.where(dropped, prob.deadline_s + cfg.fleet.slot_s, t_total)   # a failed task: one slot late
     obj, norm_delay, xi = objective(t_for_obj, prob.deadline_s, active, e_comp + e_comm + prob.e_flight, cfg)
     return Outcome(
         t_local=t_local, t_uav=t_uav, t_bs=t_bs, t_total=t_total, queue_uav=q_uav, queue_bs=q_bs,
         xi=xi, success=success, active=active, e_compute=e_comp, e_comm=e_comm, e_flight=prob.e_flight,
-        objective=obj, normalized_delay=norm_delay,
+        objective=obj, normalized_delay=norm_delay, dropped=dropped,
     )
 
 

@@ -16,6 +16,7 @@ from collections import defaultdict, deque
 import numpy as np
 
 from edgesched.core.config import Config
+from edgesched.core.contracts import OffloadProblem
 from edgesched.core.types import BS, G2A, UAV, V2I, Outcome
 from edgesched.model.queues import EPS_GAMMA, queue_delays
 
@@ -46,9 +47,28 @@ class QueueEstimator:
         return q
 
     @staticmethod
-    def previous(outcome: Outcome) -> np.ndarray:
-        """(M, 2) actual waits of the previous iteration (iteration > 0)."""
-        return queue_delays(outcome)
+    def previous(outcome: Outcome, prob: OffloadProblem, gamma: np.ndarray) -> np.ndarray:
+        """(M, 2) Q_prev of the previous iteration (iteration > 0): the actual FIFO wait where
+        the task used the node; where it did not, the wait a part of it would have met there —
+        the node's backlog at the time its whole task would arrive (not 0: the node is busy)."""
+        q = queue_delays(outcome).copy()
+        bits = prob.bits
+        for col, branch, finish, node_of in ((V2I, BS, outcome.t_bs, np.zeros_like(prob.assoc)),
+                                             (G2A, UAV, outcome.t_uav, prob.assoc)):
+            rate = prob.rates[:, col]
+            usable = (bits > 0) & (rate > 0) & (node_of >= 0)
+            used = usable & (gamma[:, branch] > EPS_GAMMA) & np.isfinite(finish)
+            arr = np.divide(gamma[:, branch] * bits, rate, out=np.zeros_like(bits), where=rate > 0)
+            for k in np.unique(node_of[usable]):
+                mine = used & (node_of == k)
+                free = np.flatnonzero(usable & ~used & (node_of == k))
+                if free.size == 0 or not mine.any():
+                    continue
+                t = bits[free] / rate[free]                       # the whole task's arrival there
+                a, f = arr[mine], finish[mine]
+                busy = np.array([f[a <= ti].max(initial=ti) for ti in t])
+                q[free, col] = np.maximum(0.0, busy - t)
+        return q
 
     def record(self, size_mb: np.ndarray, assoc: np.ndarray, gamma: np.ndarray, outcome: Outcome) -> None:
         """Add the executed waits of the tasks that used each node to the history."""

@@ -1,9 +1,11 @@
-"""Mapping of resource quotas onto the N_RB resource blocks of the band (eq. 7).
+"""Mapping of resource quotas onto the slot's time–frequency grid (eq. 7).
 
-V2I and G2A links share the 55 RBs of the 10 MHz band; every RB has at most one owner
-(orthogonal links).  Quotas come from priorities by the largest-remainder method; RB
-indices are then assigned greedily by channel gain, round-robin over the links so that
-no link takes all the best blocks.
+V2I and G2A links share the 55 RBs of the 10 MHz band, each divided into
+``channel.rb_time_units`` time units: N_RB × T cells, every cell with at most one owner
+(orthogonal links).  Quotas (in cells) come from priorities by the largest-remainder method;
+cells are then assigned greedily by channel gain, round-robin over the links (each link in
+turn takes what it still needs from its best RB with free time units), so that no link takes
+all the best blocks.  With T = 1 this is the frequency-only greedy of one RB per link per round.
 """
 
 from __future__ import annotations
@@ -47,8 +49,8 @@ def proportional_quota(weights: np.ndarray, n_total: int, minimum: int = 1) -> n
     return q
 
 
-def link_quota(weights: np.ndarray, in_use: np.ndarray, n_rb: int) -> np.ndarray:
-    """(M, 2) RB quotas for the links in use, ∝ weights (M, 2), each in-use link ≥ 1 RB.
+def link_quota(weights: np.ndarray, in_use: np.ndarray, n_cells: int) -> np.ndarray:
+    """(M, 2) cell quotas for the links in use, ∝ weights (M, 2), each in-use link ≥ 1 cell.
 
     Links are ordered V2I of every vehicle first, then G2A, for tie-breaks.
     """
@@ -56,40 +58,57 @@ def link_quota(weights: np.ndarray, in_use: np.ndarray, n_rb: int) -> np.ndarray
     flat_w = np.concatenate([weights[:, V2I], weights[:, G2A]])
     q = np.zeros(flat_use.size, dtype=np.int64)
     idx = np.flatnonzero(flat_use)
-    q[idx] = proportional_quota(flat_w[idx], n_rb)
+    q[idx] = proportional_quota(flat_w[idx], n_cells)
     m = in_use.shape[0]
     return np.stack([q[:m], q[m:]], axis=1)
 
 
-def assign_rbs(quota: np.ndarray, gain_db: np.ndarray) -> np.ndarray:
-    """(N_RB,) owner of every RB: greedy by channel gain, one RB per link per round.
+def assign_cells(quota: np.ndarray, gain_db: np.ndarray, time_units: int) -> np.ndarray:
+    """(M, 2, N_RB) cells per link and RB meeting ``quota`` (M, 2) cells, greedy by gain.
 
-    In each round the links that still need RBs (larger remaining quota first, ties by
-    link code) each take their best free RB.
-    """
-    n_rb = gain_db.shape[2]
-    rb_link = np.full(n_rb, -1, dtype=np.int64)
-    remaining = quota.reshape(-1).astype(np.int64).copy()       # code = 2 m + link
-    if remaining.sum() == 0:
-        return rb_link
-    g = gain_db.reshape(-1, n_rb)
-    free = np.ones(n_rb, bool)
-    while free.any() and (remaining > 0).any():
-        need = np.flatnonzero(remaining > 0)
-        need = need[np.lexsort((need, -remaining[need]))]
-        for code in need:
-            if not free.any():
+    Links are served in rounds, in the order larger quota first, ties by link code 2m + link;
+    in each round a link that still needs cells takes min(what it needs, the free time units) of
+    its best RB (highest gain, ties → lower index) that has free time units.  Each pick either
+    completes a link or fills an RB, so a slot needs at most (links + N_RB) picks."""
+    m, _, n_rb = gain_db.shape
+    cells = np.zeros((m, 2, n_rb), np.int64)
+    flat = np.asarray(quota, np.int64).reshape(-1)
+    codes = np.flatnonzero(flat > 0)
+    if codes.size == 0:
+        return cells
+    codes = codes[np.lexsort((codes, -flat[codes]))]
+    g = gain_db.reshape(-1, n_rb)[codes]
+    prefs = np.argsort(-g, axis=1, kind="stable").tolist()    # ties → lower RB index
+    remaining = flat[codes].tolist()
+    ptr = [0] * len(codes)
+    free = [int(time_units)] * n_rb
+    left = int(time_units) * n_rb
+    out = cells.reshape(-1, n_rb)
+    code_list = codes.tolist()
+    active = list(range(len(codes)))
+    while left and active:
+        nxt = []
+        for k in active:
+            if not left:
                 break
-            row = np.where(free, g[code], -np.inf)
-            r = int(np.argmax(row))
-            rb_link[r] = code
-            free[r] = False
-            remaining[code] -= 1
-    return rb_link
+            pk, p = prefs[k], ptr[k]
+            while free[pk[p]] == 0:
+                p += 1
+            r = pk[p]
+            ptr[k] = p
+            take = min(remaining[k], free[r])
+            out[code_list[k], r] += take
+            free[r] -= take
+            left -= take
+            remaining[k] -= take
+            if remaining[k] > 0:
+                nxt.append(k)
+        active = nxt
+    return cells
 
 
-def allocation_from_quota(quota: np.ndarray, power_dbm: np.ndarray, links: Links) -> Allocation:
-    return Allocation(rb_link=assign_rbs(quota, links.gain_db), power_dbm=np.asarray(power_dbm, float))
+def allocation_from_quota(quota: np.ndarray, power_dbm: np.ndarray, links: Links, time_units: int) -> Allocation:
+    return Allocation(assign_cells(quota, links.gain_db, time_units), np.asarray(power_dbm, float), int(time_units))
 
 
 # ---------------------------------------------------------------- learned priorities (DDPG, §III-B-1)
@@ -114,61 +133,16 @@ def spectral_split(quality_db: np.ndarray, power_dbm: np.ndarray | float, in_use
     return np.divide(se, tot, out=np.zeros_like(se), where=tot > 0)
 
 
-def priority_quota(r_f: np.ndarray, split: np.ndarray, in_use: np.ndarray, n_rb: int) -> np.ndarray:
-    """(M, 2) RB quotas from priorities r_f (M,) (eq. 7): link weight w = r_f · φ.
+def priority_quota(r_f: np.ndarray, split: np.ndarray, in_use: np.ndarray, n_cells: int) -> np.ndarray:
+    """(M, 2) cell quotas from priorities r_f (M,) (eq. 7): link weight w = r_f · φ.
 
-    Quotas are the largest-remainder proportions of w over the ``n_rb`` RBs, every link in
-    use ≥ 1 RB (``link_quota``).  With more links in use than RBs, the ``n_rb`` links of
-    largest weight get one RB each and the rest none (ties: V2I before G2A, lower vehicle
-    index first), so the priorities decide who is served.
+    Quotas are the largest-remainder proportions of w over the ``n_cells`` cells of the grid,
+    every link in use ≥ 1 cell (``link_quota``).  With more links in use than cells, the
+    ``n_cells`` links of largest weight get one cell each and the rest none (ties: V2I before
+    G2A, lower vehicle index first), so the priorities decide who is served.
     """
     w = np.asarray(r_f, float)[:, None] * split
-    return link_quota(w, in_use, n_rb)
-
-
-def assign_rbs_fast(quota: np.ndarray, gain_db: np.ndarray) -> np.ndarray:
-    """Same result as ``assign_rbs`` (greedy by gain, one RB per link per round, links ordered
-    by larger quota then lower code), with every link's RB preference order sorted once.
-
-    In ``assign_rbs`` every link that picks in a round loses one unit of remaining quota, so
-    the round order is the initial order (−quota, code) restricted to links still needing
-    RBs; a link's pick is its best RB that is still free.
-    """
-    n_rb = gain_db.shape[2]
-    rb_link = np.full(n_rb, -1, dtype=np.int64)
-    flat = quota.reshape(-1).astype(np.int64)
-    codes = np.flatnonzero(flat > 0)
-    if codes.size == 0:
-        return rb_link
-    codes = codes[np.lexsort((codes, -flat[codes]))]
-    g = gain_db.reshape(-1, n_rb)[codes]
-    prefs = np.argsort(-g, axis=1, kind="stable").tolist()   # ties → lower RB index, as argmax
-    remaining = flat[codes].tolist()
-    ptr = [0] * len(prefs)
-    free = [True] * n_rb
-    owner = [-1] * n_rb
-    left = n_rb
-    active = list(range(len(prefs)))
-    code_list = codes.tolist()
-    while left and active:
-        nxt = []
-        for k in active:
-            if not left:
-                break
-            pk, p = prefs[k], ptr[k]
-            while not free[pk[p]]:
-                p += 1
-            r = pk[p]
-            ptr[k] = p + 1
-            free[r] = False
-            owner[r] = code_list[k]
-            left -= 1
-            remaining[k] -= 1
-            if remaining[k] > 0:
-                nxt.append(k)
-        active = nxt
-    rb_link[:] = owner
-    return rb_link
+    return link_quota(w, in_use, n_cells)
 
 
 def compute_share(size_mb: np.ndarray, links: Links, cap_bs_mb: float, cap_uav_mb: float) -> np.ndarray:
@@ -199,10 +173,11 @@ def link_split(quality_db: np.ndarray, power_dbm: np.ndarray | float, in_use: np
 
 
 def priority_allocation(r_f: np.ndarray, power_dbm: np.ndarray, size_mb: np.ndarray, links: Links,
-                        n_rb: int, split: np.ndarray) -> Allocation:
-    """Priorities r_f (M,) and powers (M, 2) dBm → an Allocation: quotas by ``priority_quota``
-    with the split φ (M, 2) of each vehicle's part (``link_split``), RB indices greedily by
-    gain (``assign_rbs_fast``)."""
+                        time_units: int, split: np.ndarray) -> Allocation:
+    """Priorities r_f (M,) and powers (M, 2) dBm → an Allocation: cell quotas by
+    ``priority_quota`` with the split φ (M, 2) of each vehicle's part (``link_split``) over the
+    N_RB × ``time_units`` grid, cells greedily by gain (``assign_cells``)."""
     use = links_in_use(size_mb, links)
-    quota = priority_quota(r_f, split, use, n_rb)
-    return Allocation(rb_link=assign_rbs_fast(quota, links.gain_db), power_dbm=np.asarray(power_dbm, float))
+    n_rb = links.gain_db.shape[2]
+    quota = priority_quota(r_f, split, use, n_rb * int(time_units))
+    return allocation_from_quota(quota, power_dbm, links, time_units)

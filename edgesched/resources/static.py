@@ -1,4 +1,4 @@
-"""``--resources static``: RBs split equally over the active links, maximum power."""
+"""``--resources static``: the grid's cells split equally over the active links, maximum power."""
 
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ class StaticResources:
 
     def allocate(self, inp: ResourceInput) -> Allocation:
         use = links_in_use(inp.size_mb, inp.links)
-        quota = link_quota(use.astype(float), use, self.cfg.channel.n_rb)
-        power = np.full(use.shape, self.cfg.channel.p_max_dbm)
-        return allocation_from_quota(quota, power, inp.links)
+        ch = self.cfg.channel
+        quota = link_quota(use.astype(float), use, ch.n_rb * ch.rb_time_units)
+        power = np.full(use.shape, ch.p_max_dbm)
+        return allocation_from_quota(quota, power, inp.links, ch.rb_time_units)

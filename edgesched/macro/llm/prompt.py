@@ -46,14 +46,14 @@ def _num(x: float, nd: int) -> float | int:
 def _failed_entry(f: TaskFact) -> dict[str, Any]:
     e: dict[str, Any] = {"vehicle": f.vehicle, "xi": _num(f.late_s, 2)}
     for lf in f.links:
-        e[lf.name] = [lf.n_rb, _num(lf.power_dbm, 1), _num(lf.t_branch_s, 1)]
+        e[lf.name] = [lf.n_cells, _num(lf.power_dbm, 1), _num(lf.t_branch_s, 1)]
     return e
 
 
 def _surplus_entry(s: TaskFact) -> dict[str, Any]:
     e: dict[str, Any] = {"vehicle": s.vehicle, "spare": _num(s.spare_s, 2)}
     for lf in s.links:
-        e[lf.name] = [lf.n_rb, _num(lf.power_dbm, 1)]
+        e[lf.name] = [lf.n_cells, _num(lf.power_dbm, 1)]
     return e
 
 
@@ -131,7 +131,8 @@ def prompt_dir(cfg: Config) -> Path:
 def system_fields(cfg: Config) -> dict[str, str]:
     ch, llm = cfg.channel, cfg.llm
     return {
-        "p_min_dbm": f"{ch.p_min_dbm:g}", "p_max_dbm": f"{ch.p_max_dbm:g}", "n_rb": str(ch.n_rb),
+        "p_min_dbm": f"{ch.p_min_dbm:g}", "p_max_dbm": f"{ch.p_max_dbm:g}", "n_rb": str(ch.n_rb), "time_units": str(ch.rb_time_units),
+        "n_cells": str(ch.n_rb * ch.rb_time_units),
         "deadline_s": f"{cfg.tasks.deadline_s:g}", "max_actions": str(llm.max_actions),
         "rationale_max_chars": str(llm.rationale_max_chars), "surplus_slack_s": f"{llm.surplus_slack_s:g}",
     }

@@ -11,17 +11,7 @@ import numpy as np
 from edgesched.core.config import Config
 from edgesched.core.contracts import MacroInput
 from edgesched.core.types import Allocation, Links, OffloadSolution, Outcome
-
-
-def _rates(rb_link: np.ndarray, power_dbm: np.ndarray, gain_db: np.ndarray, rb_hz: float) -> np.ndarray:
-    m = power_dbm.shape[0]
-    rates = np.zeros((m, 2))
-    for r, code in enumerate(rb_link.tolist()):
-        if code >= 0:
-            v, l = divmod(code, 2)
-            snr = 10 ** ((gain_db[v, l, r] + power_dbm[v, l]) / 10)
-            rates[v, l] += rb_hz * np.log2(1 + snr)
-    return rates
+from edgesched.model.channels import link_rates
 
 
 def synthetic_input(seed: int, cfg: Config | None = None, n_vehicles: int = 8, n_uavs: int = 2,
@@ -50,11 +40,16 @@ def synthetic_input(seed: int, cfg: Config | None = None, n_vehicles: int = 8, n
     weight = rng.gamma(0.8, 1.0, size=(m, 2)) * usable * np.where(size > 0, 1.0, 0.3)[:, None]
     codes = np.flatnonzero(weight.reshape(-1) > 0)
     p = weight.reshape(-1)[codes] / weight.reshape(-1)[codes].sum()
-    rb_link = rng.choice(codes, size=n_rb, p=p).astype(np.int64)
-    rb_link[rng.random(n_rb) < 0.05] = -1
+    t_units = int(cfg.channel.rb_time_units)
+    owner = rng.choice(codes, size=(n_rb, t_units), p=p).astype(np.int64)     # one owner per cell
+    owner[rng.random((n_rb, t_units)) < 0.05] = -1
+    cells = np.zeros((m, 2, n_rb), np.int64)
+    for r in range(n_rb):
+        for code in owner[r][owner[r] >= 0].tolist():
+            cells[code // 2, code % 2, r] += 1
     power = np.round(rng.choice(np.array([cfg.channel.p_min_dbm, 10.0, 17.0, 20.0, cfg.channel.p_max_dbm]), size=(m, 2)), 1)
-    alloc = Allocation(rb_link, power)
-    rates = _rates(rb_link, power, np.nan_to_num(gain, nan=-np.inf), cfg.channel.rb_bandwidth_hz)
+    alloc = Allocation(cells, power, t_units)
+    rates = link_rates(cells, power, np.nan_to_num(gain, nan=-300.0), cfg.channel.rb_bandwidth_hz, t_units)
     # outcome: completion times drawn around the deadline, some late, some early
     active = size > 0
     gamma = rng.dirichlet(np.ones(3), size=m)

@@ -226,7 +226,7 @@ class MaddpgOffload:
                     active: np.ndarray) -> None:
         """Hook for the learning stage."""
 
-    def solve(self, prob: OffloadProblem, q_hat: np.ndarray) -> OffloadSolution:
+    def solve(self, prob: OffloadProblem, q_hat: np.ndarray, warm: OffloadSolution | None = None) -> OffloadSolution:
         gamma, x, avail, active = self.ratios(prob, q_hat)
         t_pred, xi, obj = predict(prob, gamma, q_hat, self.cfg)
         self.decisions += 1

@@ -60,7 +60,8 @@ def layout(cfg: Config) -> dict:
         "p_min_dbm": float(ch.p_min_dbm),
         "p_max_dbm": float(ch.p_max_dbm),
         "n_rb": int(ch.n_rb),
-        "rb_mapping": "priority_quota(r_f · link_split(spectral efficiency at P_max × compute share)) + assign_rbs_fast",
+        "time_units": int(ch.rb_time_units),
+        "rb_mapping": "priority_quota(r_f · link_split(spectral efficiency at P_max × compute share)) + assign_cells",
     }
 
 

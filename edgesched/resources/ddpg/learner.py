@@ -42,7 +42,7 @@ from edgesched.core.rng import rng as named_rng
 from edgesched.core.types import Allocation
 from edgesched.learning import checkpoint as ckpt
 from edgesched.learning.replay_buffer import Field, ReplayBuffer
-from edgesched.model.channels import dbm_to_w, link_rates
+from edgesched.model.channels import allocation_rates, dbm_to_w
 from edgesched.model.queues import simulate
 from edgesched.offload.lp import LpOffload
 from edgesched.resources.ddpg import features as feat
@@ -70,8 +70,8 @@ def baseline_objective(cfg: Config, lp: Any, inp: ResourceInput, prob: OffloadPr
     m = inp.size_mb.shape[0]
     power = np.full((m, 2), ch.p_max_dbm)
     split = feat.mapping_split(inp.size_mb, inp.links, mean_gain_db(inp.links), cfg)
-    alloc = priority_allocation(np.full(m, 0.5), power, inp.size_mb, inp.links, ch.n_rb, split)
-    rates = link_rates(alloc.rb_link, power, inp.links.gain_db, ch.rb_bandwidth_hz)
+    alloc = priority_allocation(np.full(m, 0.5), power, inp.size_mb, inp.links, ch.rb_time_units, split)
+    rates = allocation_rates(alloc, inp.links.gain_db, ch)
     p = OffloadProblem(prob.bits, prob.deadline_s, rates, dbm_to_w(power), prob.assoc, prob.n_uavs, prob.e_flight)
     return float(simulate(p, lp.solve(p, np.zeros((m, 2))).gamma, cfg).objective)
 

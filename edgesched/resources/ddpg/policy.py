@@ -80,7 +80,7 @@ def act(actor: torch.nn.Module, x: np.ndarray, eps: float) -> np.ndarray:
 
 def allocation(a: np.ndarray, inp: ResourceInput, quality_db: np.ndarray, cfg: Config) -> Allocation:
     """Actions (M, 2) = [P_norm, r_f] → RBs and powers (the mapping of §III-B-1)."""
-    return priority_allocation(a[:, 1], feat.power_dbm(a[:, 0], cfg), inp.size_mb, inp.links, cfg.channel.n_rb,
+    return priority_allocation(a[:, 1], feat.power_dbm(a[:, 0], cfg), inp.size_mb, inp.links, cfg.channel.rb_time_units,
                                feat.mapping_split(inp.size_mb, inp.links, quality_db, cfg))
 
 
