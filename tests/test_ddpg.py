@@ -35,19 +35,20 @@ class MoveRbsMacro:
 
     def adjust(self, inp: MacroInput) -> MacroResult:
         self.calls += 1
-        m = inp.size_mb.shape[0]
-        rb = inp.alloc.rb_link.copy()
-        counts = inp.alloc.counts(m).reshape(-1)
+        cells = inp.alloc.cells.copy()
+        counts = inp.alloc.counts().reshape(-1)
         src = int(np.argmax(counts))
         slow = int(np.argmax(np.where(inp.size_mb > 0, inp.outcome.t_total, -1.0)))
         actions = []
         if counts[src] > 1 and 2 * slow != src:
-            r = int(np.flatnonzero(rb == src)[0])
-            rb[r] = 2 * slow
+            flat = cells.reshape(-1, cells.shape[2])
+            r = int(np.flatnonzero(flat[src])[0])
+            flat[src, r] -= 1
+            flat[2 * slow, r] += 1
             actions.append({"action": "transfer_rb", "rb": r, "to": 2 * slow})
         power = np.full_like(inp.alloc.power_dbm, self.cfg.channel.p_max_dbm)
         actions.append({"action": "update_power", "all": self.cfg.channel.p_max_dbm})
-        return MacroResult(alloc=Allocation(rb, power), actions=actions, info={"called": True})
+        return MacroResult(alloc=Allocation(cells, power, inp.alloc.time_units), actions=actions, info={"called": True})
 
 
 def learning_pipeline(seed=5, batch=4):
@@ -121,14 +122,14 @@ def test_inference_is_a_pure_function():
     before = [p.detach().clone() for p in stage.actor.parameters()]
     np_state, torch_state = np.random.get_state()[1].copy(), torch.get_rng_state().clone()
     a1, a2 = stage.allocate(inp), stage.allocate(inp)
-    assert np.array_equal(a1.rb_link, a2.rb_link) and np.array_equal(a1.power_dbm, a2.power_dbm)
+    assert np.array_equal(a1.cells, a2.cells) and np.array_equal(a1.power_dbm, a2.power_dbm)
     assert np.array_equal(np.random.get_state()[1], np_state) and torch.equal(torch.get_rng_state(), torch_state)
     assert all(torch.equal(p, q) for p, q in zip(before, stage.actor.parameters()))
     assert not hasattr(stage, "observe")                  # inference only: no feedback hook
     # a second stage from the same weights gives the same allocation
     other = DdpgResources(CFG, actor=stage.actor)
     a3 = other.allocate(inp)
-    assert np.array_equal(a1.rb_link, a3.rb_link)
+    assert np.array_equal(a1.cells, a3.cells)
 
 
 @pytest.mark.parametrize("towers", [1, 2])
@@ -150,8 +151,8 @@ def test_runs_at_500_vehicles():
     stage = DdpgResources(CFG, actor=Ddpg(CFG, 2).actor)
     inp = resource_input(slots(1, vehicles=500, uavs=5, load_mb=400.0)[0])
     alloc = stage.allocate(inp)
-    owners = alloc.rb_link[alloc.rb_link >= 0]
-    assert owners.size == CFG.channel.n_rb and np.unique(owners).size == owners.size
+    ch = CFG.channel
+    assert np.all(alloc.cells.sum(axis=(0, 1)) == ch.rb_time_units)      # the whole grid, no cell twice
     assert alloc.power_dbm.shape == (500, 2)
 
 
@@ -165,8 +166,8 @@ def test_checkpoint_roundtrip_and_mismatches(tmp_path):
     for p, q in zip(algo.actor.parameters(), back.parameters()):
         assert torch.equal(p, q)
     inp = resource_input(slots(1)[0])
-    assert np.array_equal(DdpgResources(CFG, actor=algo.actor).allocate(inp).rb_link,
-                          DdpgResources(CFG, checkpoint=str(path)).allocate(inp).rb_link)
+    assert np.array_equal(DdpgResources(CFG, actor=algo.actor).allocate(inp).cells,
+                          DdpgResources(CFG, checkpoint=str(path)).allocate(inp).cells)
 
     with pytest.raises(StageError, match=r"ck\.pt.*layout\.q_ref_db: checkpoint 30\.0 != config 25\.0"):
         load_actor(load(None, ["resources.q_ref_db=25.0"]), path)
@@ -196,4 +197,4 @@ def test_shipped_checkpoint_loads_with_the_default_config():
     assert path.stat().st_size < 5 * 1024 * 1024
     stage = build_stage("resources", "ddpg", CFG)
     alloc = stage.allocate(resource_input(slots(1, vehicles=50, uavs=5, load_mb=40.0)[0]))
-    assert (alloc.rb_link >= 0).sum() == CFG.channel.n_rb
+    assert alloc.cells.sum() == CFG.channel.n_rb * CFG.channel.rb_time_units

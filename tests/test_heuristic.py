@@ -41,7 +41,7 @@ def test_heuristic_moves_rbs_to_the_late_link_and_is_deterministic():
     for seed in range(30):
         inp = synthetic_input(seed, CFG, n_vehicles=12)
         r1, r2 = stage.adjust(inp), stage.adjust(inp)
-        assert r1.actions == r2.actions and np.array_equal(r1.alloc.rb_link, r2.alloc.rb_link)
+        assert r1.actions == r2.actions and np.array_equal(r1.alloc.cells, r2.alloc.cells)
         if any(a["type"] == "transfer_rb" for a in r1.actions):
             break
     else:

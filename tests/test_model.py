@@ -1,5 +1,6 @@
 """System-model formulas against values computed by hand from the paper's equations."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -63,8 +64,10 @@ def test_link_rate_by_hand():
     gain = np.zeros((1, 2, 4))
     gain[0, 0, :] = [60.0, 50.0, 0.0, 0.0]
     gain[0, 1, :] = [0.0, 0.0, 70.0, 0.0]
-    rb_link = np.array([0, 0, 1, -1])
-    rates = channels.link_rates(rb_link, np.array([[23.0, 20.0]]), gain, 180e3)
+    cells = np.zeros((1, 2, 4), int)
+    cells[0, 0, [0, 1]] = 1
+    cells[0, 1, 2] = 1
+    rates = channels.link_rates(cells, np.array([[23.0, 20.0]]), gain, 180e3, 1)
     snr0 = 10 ** ((23 - 10 * math.log10(2) + 60) / 10)
     snr1 = 10 ** ((23 - 10 * math.log10(2) + 50) / 10)
     assert rates[0, 0] == pytest.approx(180e3 * (math.log2(1 + snr0) + math.log2(1 + snr1)))
@@ -99,8 +102,13 @@ def test_flight_energy_by_hand():
     new = np.array([[0.0, 0.0, 60.0], [9.0, 12.0, 60.0], [0.0, 0.0, 55.0]])
     e = energy.flight_energy(prev, new, CFG, dt=1.0)
     assert e[0] == pytest.approx(168.49 + 10.0)                                   # hover + P_anc
-    v = 15.0
-    assert e[1] == pytest.approx(168.49 / (1 + (v / 4.03) ** 2) + fl.c_d * v**3 + 10.0)
+    v = 15.0                        # rotary-wing (Zeng et al. 2019, eq. 12), by hand
+    p0, pi, ut, v0 = 79.86, 88.63, 120.0, 4.03
+    p_h = p0 * (1 + 3 * v**2 / ut**2) + pi * math.sqrt(math.sqrt(1 + v**4 / (4 * v0**4)) - v**2 / (2 * v0**2)) + fl.c_d * v**3
+    assert e[1] == pytest.approx(p_h + 10.0)
+    paper = energy.flight_energy(prev, new, dataclasses.replace(CFG, flight=dataclasses.replace(fl, model="paper")), dt=1.0)
+    assert paper[1] == pytest.approx(168.49 / (1 + (v / 4.03) ** 2) + fl.c_d * v**3 + 10.0)   # eq. 77777 as written
+    assert paper[1] < e[1] < e[0]                  # cruising beats hovering, but not by the paper's 3.4×
     assert e[2] == pytest.approx(168.49 + 0.3 * 20.0 * (-5.0) + 10.0)             # descent recovers
     up = energy.flight_energy(prev[:1], np.array([[0.0, 0.0, 70.0]]), CFG)[0]
     assert up == pytest.approx(168.49 + 20.0 * 10 + fl.c_d * 100 + 10.0)

@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from edgesched.apps.replay import run_replay
@@ -51,18 +52,23 @@ def test_assignment_records_are_consistent(tmp_path):
     run_replay("traces/dense.mcap", cfg, FAST, seed=0, slots=5, out=tmp_path / "a.mcap")
     for payload in assignments(tmp_path / "a.mcap"):
         rec = json.loads(payload)
-        owned = [rb for v in rec["vehicles"] for rb in v["rbs_v2i"] + v["rbs_g2a"]]
-        assert len(owned) == len(set(owned)) <= 55
+        n_rb, t_units = rec["grid"]["n_rb"], rec["grid"]["time_units"]
+        per_rb = np.zeros(n_rb, int)
+        for v in rec["vehicles"]:
+            for rb, units in v["cells_v2i"] + v["cells_g2a"]:
+                per_rb[rb] += units
+        assert per_rb.max() <= t_units                    # no cell with two owners
         for v in rec["vehicles"]:
             g = v["gamma_local"] + v["gamma_uav"] + v["gamma_bs"]
             assert g == pytest.approx(1.0, abs=1e-5)
             if v["size_mb"] > 0:
-                assert v["success"] == (v["t_sim_s"] <= 1.0 + 1e-9)
-                assert v["rbs_v2i"], "every active vehicle holds a V2I RB"
+                assert v["success"] == (v["t_sim_s"] <= 1.0 + 1e-9 and v["outcome"] == "served")
+                assert v["outcome"] in ("served", "late", "failed")
+                assert v["cells_v2i"], "every active vehicle holds a V2I cell"
             else:
-                assert v["success"] is None
+                assert v["success"] is None and v["outcome"] is None
             if v["uav"] is None:
-                assert v["gamma_uav"] == 0.0 and not v["rbs_g2a"]
+                assert v["gamma_uav"] == 0.0 and not v["cells_g2a"]
 
 
 def test_success_falls_with_load(tmp_path):

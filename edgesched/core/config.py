@@ -29,7 +29,7 @@ TR36885 = "3GPP TR 36.885 urban case"
 LAB = "lab V2X simulator (qiongwu86, Environment.py)"
 ZENG = "Zeng, Xu, Zhang, IEEE TWC 2019, Table I"
 ASSUME = "assumption (the paper leaves it open)"
-TUNED = "tuned here; see README 'Configuration'"
+TUNED = "tuned here (benchmarks/tune_socp.py for [socp]; the training runs in models/*.json for the learners)"
 IMPL = "implementation choice"
 
 
@@ -196,10 +196,19 @@ class WeightsConfig:
 
 @dataclass(frozen=True)
 class SocpConfig:
-    # Tuned by random search (200 draws) then a grid (128) on synthetic traces of the trace
-    # generator (seeds 11-32, 50 and 100 vehicles; never the held-out seeds 1, 2), scored
-    # by R_t; checked on fresh seeds 41-52.  See benchmarks/trajectory.py.
+    # Tuned by random search (200 draws) then a grid (128) on generated traces (seeds 11-32, 50 and
+    # 100 vehicles; never the held-out seeds 1, 2), scored by R_t; re-tuned for 5, 10 and 20 UAVs
+    # (50/100/200 vehicles) after the rotary-wing flight model and cell sensing by
+    # `python benchmarks/tune_socp.py` (100 draws of β3, β_count, c_xy, c_up, M_linear on seeds 11, 12,
+    # checked on 41, 42): no draw beat these values on the fresh seeds (best draw 0.8096 vs 0.8145
+    # R_t per slot and vehicle), so they stay; benchmarks/results/tune_socp.json holds every draw.
     beta1: float = c(1.0, TUNED + ": scale of the objective (fixed)", "1/Mb²", "weight of the load-weighted coverage slack Σ r")
+    sensing: str = c("cell", ASSUME + ": the daemon sees every vehicle of the cell; local = the paper's s_r (Table I)", "",
+                     "cell: a UAV's problem holds every vehicle it could cover after its move (within l_max^h + "
+                     "z_max tan θ_max); local: the vehicles within the sensing range s_r (paper §III-A)")
+    beta_count: float = c(0.0, TUNED + " (benchmarks/tune_socp.py)", "1/vehicle",
+                          "weight of Σ s_j over every sensed vehicle, tasks or not: the count of covered vehicles "
+                          "that R_t rewards (paper §V-A), so that the SOCP trades height for disc area as R_t does")
     beta2: float = c(1.0, TUNED + ": R_t flat for β2 in [0.2, 4]", "1/m", "weight of the distance penalty Σ N")
     beta3: float = c(0.005, TUNED + ": grid 0.005-0.02, best R_t", "1/m", "weight of the altitude z")
     w_eng: float = c(1.0, TUNED + ": scale of J_eng (fixed; c_* tuned)", "", "energy cost weight")
@@ -573,6 +582,7 @@ def validate(cfg: Config) -> None:
         (cfg.compute.overflow in ("drop", "queue"), "compute.overflow must be 'drop' or 'queue'"),
         (cfg.pipeline.final in ("lp2", "best"), "pipeline.final must be 'lp2' or 'best'"),
         (cfg.flight.model in ("rotary-wing", "paper"), "flight.model must be 'rotary-wing' or 'paper'"),
+        (cfg.socp.sensing in ("cell", "local"), "socp.sensing must be 'cell' or 'local'"),
         (cfg.lp.capacity_factor > 0, "lp.capacity_factor must be > 0"),
         (cfg.mobility.speed_min_mps <= cfg.mobility.speed_max_mps, "mobility speed bounds reversed"),
         (cfg.tasks.deadline_s > 0, "tasks.deadline_s must be > 0"),

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from edgesched.core.config import Config
 from edgesched.core.types import G2A, V2I, Allocation, Links
+from edgesched.model.queues import capacities_mb
 
 
 def links_in_use(size_mb: np.ndarray, links: Links) -> np.ndarray:
@@ -181,3 +183,20 @@ def priority_allocation(r_f: np.ndarray, power_dbm: np.ndarray, size_mb: np.ndar
     n_rb = links.gain_db.shape[2]
     quota = priority_quota(r_f, split, use, n_rb * int(time_units))
     return allocation_from_quota(quota, power_dbm, links, time_units)
+
+
+def slot_split(size_mb: np.ndarray, links: Links, quality_db: np.ndarray, cfg: Config) -> np.ndarray:
+    """(M, 2) split φ of every vehicle's priority over its links: ``link_split`` at P_max with the
+    BS / UAV compute shares of eqs. 25–26 — a function of the slot only, not of any action."""
+    cap_bs, cap_u = capacities_mb(cfg)
+    use = links_in_use(size_mb, links)
+    return link_split(quality_db, cfg.channel.p_max_dbm, use, compute_share(size_mb, links, cap_bs, cap_u))
+
+
+def uniform_allocation(size_mb: np.ndarray, links: Links, cfg: Config) -> Allocation:
+    """The mapping with every priority equal and every link at P_max (``--resources uniform``,
+    the ablation of the learned priorities; the DDPG's probe): cells ∝ φ (``slot_split``)."""
+    ch = cfg.channel
+    m = size_mb.shape[0]
+    split = slot_split(size_mb, links, mean_gain_db(links), cfg)
+    return priority_allocation(np.full(m, 0.5), np.full((m, 2), ch.p_max_dbm), size_mb, links, ch.rb_time_units, split)

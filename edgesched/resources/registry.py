@@ -2,5 +2,6 @@
 
 POLICIES: dict[str, str] = {
     "static": "edgesched.resources.static:StaticResources",
+    "uniform": "edgesched.resources.uniform:UniformResources",
     "ddpg": "edgesched.resources.ddpg:make_stage",
 }

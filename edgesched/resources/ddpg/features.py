@@ -7,6 +7,17 @@ State of vehicle i (the paper's s_i, normalised with fixed constants of ``[resou
     Q_v2u   the same for the G2A link to the associated UAV; 0 without a UAV
     z       1 if the vehicle has an associated UAV (Ψ association), else 0
 
+What the first LP will make of the slot, from a *probe*: the uniform mapping (every r_f =
+0.5, P_max, ``--resources uniform``) solved by the offloading LP and executed (FIFO queues).
+It gives each vehicle what it needs for its priority to target long-tail tasks:
+
+    slack     (T_max − T_m) / T_max of its task under the probe, clipped to [−2, 1]
+    wait_bs   FIFO wait at the BS behind its V2I link (Q of eq. 22) / T_max; for an unused
+              node the wait a part of it would have met there
+    wait_uav  the same at its UAV (eq. 21); 0 without a UAV
+    share_*   its links' shares of the grid under the probe × the active vehicles
+    g_*       the probe LP's offloading ratios [local, UAV, BS]
+
 Slot context appended to every vehicle's state (pooled statistics, so one shared actor
 works for any number of vehicles):
 
@@ -28,20 +39,25 @@ act; the others are masked out of learning.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from edgesched.core.config import Config
-from edgesched.core.types import G2A, V2I, Links
+from edgesched.core.contracts import OffloadProblem
+from edgesched.core.types import G2A, V2I, Allocation, Links, OffloadSolution, Outcome
+from edgesched.model.channels import allocation_rates, dbm_to_w
 from edgesched.model.energy import comm_energy, compute_energy
-from edgesched.model.queues import EPS_GAMMA, capacities_mb
-from edgesched.resources.mapping import compute_share, link_split, links_in_use, mean_gain_db
+from edgesched.model.queues import EPS_GAMMA, capacities_mb, simulate
+from edgesched.offload.queue_estimate import QueueEstimator
+from edgesched.resources.mapping import links_in_use, mean_gain_db, slot_split, uniform_allocation
 
 STATE_FIELDS = ("D", "Q_v2i", "Q_v2u", "z")
+PROBE_FIELDS = ("slack", "wait_bs", "wait_uav", "share_v2i", "share_g2a", "g_local", "g_uav", "g_bs")
 CONTEXT_FIELDS = ("slot_load", "link_pressure", "uav_share", "mean_d", "uav_load", "bs_only_load")
 ACTION_FIELDS = ("P_norm", "r_f")
-N_FEATURES = len(STATE_FIELDS) + len(CONTEXT_FIELDS)
+N_FEATURES = len(STATE_FIELDS) + len(PROBE_FIELDS) + len(CONTEXT_FIELDS)
 N_ACTIONS = len(ACTION_FIELDS)
 
 
@@ -51,6 +67,7 @@ def layout(cfg: Config) -> dict:
     r, ch = cfg.resources, cfg.channel
     return {
         "state": list(STATE_FIELDS),
+        "probe": list(PROBE_FIELDS) + ["uniform mapping → offloading LP → FIFO execution"],
         "context": list(CONTEXT_FIELDS),
         "action": list(ACTION_FIELDS),
         "d_max_mb": float(max(cfg.tasks.sizes_mb)),
@@ -65,7 +82,30 @@ def layout(cfg: Config) -> dict:
     }
 
 
-def observe(size_mb: np.ndarray, links: Links, n_uavs: int, cfg: Config) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+@dataclass(frozen=True)
+class Probe:
+    """The slot under the uniform mapping: allocation, LP solution and executed outcome."""
+    alloc: Allocation
+    solution: OffloadSolution
+    outcome: Outcome
+    waits: np.ndarray          # (M, 2) FIFO waits [BS, UAV] (virtual where the node was unused)
+
+
+def probe(size_mb: np.ndarray, links: Links, n_uavs: int, cfg: Config, lp: Any) -> Probe:
+    """Run the uniform mapping through the offloading LP ``lp`` and execute it (no flight energy:
+    it is the same for every action of the slot)."""
+    size = np.asarray(size_mb, float)
+    alloc = uniform_allocation(size, links, cfg)
+    rates = allocation_rates(alloc, links.gain_db, cfg.channel)
+    prob = OffloadProblem(size * 1e6, np.full(size.shape, cfg.tasks.deadline_s), rates, dbm_to_w(alloc.power_dbm),
+                          links.assoc, n_uavs, 0.0)
+    sol = lp.solve(prob, np.zeros((size.shape[0], 2)))
+    out = simulate(prob, sol.gamma, cfg)
+    return Probe(alloc, sol, out, QueueEstimator.previous(out, prob, sol.gamma))
+
+
+def observe(size_mb: np.ndarray, links: Links, n_uavs: int, cfg: Config, pr: Probe
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(x (M, N_FEATURES) float32, active (M,) bool, quality_db (M, 2)) for one slot."""
     r = cfg.resources
     size = np.asarray(size_mb, float)
@@ -75,6 +115,7 @@ def observe(size_mb: np.ndarray, links: Links, n_uavs: int, cfg: Config) -> tupl
     has = assoc >= 0
     q_db = mean_gain_db(links)
     cap_bs, cap_u = capacities_mb(cfg)
+    tmax = cfg.tasks.deadline_s
 
     x = np.zeros((m, N_FEATURES), dtype=np.float32)
     x[:, 0] = size / max(cfg.tasks.sizes_mb)
@@ -82,27 +123,34 @@ def observe(size_mb: np.ndarray, links: Links, n_uavs: int, cfg: Config) -> tupl
     x[:, 1] = q[:, V2I]
     x[:, 2] = np.where(has, q[:, G2A], 0.0)
     x[:, 3] = has
+    k = len(STATE_FIELDS)
+    t = np.nan_to_num(pr.outcome.t_total, posinf=3.0 * tmax)
+    x[:, k] = np.where(active, np.clip((tmax - t) / tmax, -2.0, 1.0), 1.0)
+    x[:, k + 1] = np.clip(pr.waits[:, V2I] / tmax, 0.0, 2.0)
+    x[:, k + 2] = np.where(has, np.clip(pr.waits[:, G2A] / tmax, 0.0, 2.0), 0.0)
     n_act = int(active.sum())
+    share = pr.alloc.share() * max(n_act, 1)
+    x[:, k + 3] = share[:, V2I]
+    x[:, k + 4] = share[:, G2A]
+    x[:, k + 5:k + 8] = pr.solution.gamma
+    c = k + len(PROBE_FIELDS)
     if n_act:
         load = float(size.sum())
-        x[:, 4] = load / (cap_bs + n_uavs * cap_u)
-        x[:, 5] = links_in_use(size, links).sum() / cfg.channel.n_rb
-        x[:, 6] = (active & has).sum() / n_act
-        x[:, 7] = x[active, 0].mean()
+        x[:, c] = load / (cap_bs + n_uavs * cap_u)
+        x[:, c + 1] = links_in_use(size, links).sum() / cfg.channel.n_rb
+        x[:, c + 2] = (active & has).sum() / n_act
+        x[:, c + 3] = x[active, 0].mean()
         if has.any():
             d_u = np.bincount(assoc[has], weights=size[has], minlength=max(n_uavs, int(assoc.max()) + 1))
-            x[has, 8] = d_u[assoc[has]] / cap_u
-        x[:, 9] = size[~has].sum() / cap_bs
+            x[has, c + 4] = d_u[assoc[has]] / cap_u
+        x[:, c + 5] = size[~has].sum() / cap_bs
+    x[~active] = 0.0
     return x, active, q_db
 
 
 def mapping_split(size_mb: np.ndarray, links: Links, quality_db: np.ndarray, cfg: Config) -> np.ndarray:
-    """(M, 2) split φ of every vehicle's priority over its links (``rb_mapping.link_split``
-    at P_max with the BS / UAV compute shares of eqs. 25–26): a function of the slot only,
-    not of the action."""
-    cap_bs, cap_u = capacities_mb(cfg)
-    use = links_in_use(size_mb, links)
-    return link_split(quality_db, cfg.channel.p_max_dbm, use, compute_share(size_mb, links, cap_bs, cap_u))
+    """(M, 2) split φ of every vehicle's priority over its links (``mapping.slot_split``)."""
+    return slot_split(size_mb, links, quality_db, cfg)
 
 
 def power_dbm(p_norm: np.ndarray, cfg: Config) -> np.ndarray:

@@ -16,8 +16,8 @@ Learning details (``[resources]`` in ``core/config.py``; why each was chosen is 
 
 * target: with γ = 0 (slots are independent) the critic regresses on the slot's reward
   transformed per state, y = (Ψ_b − Ψ_drl) / Ψ_b, Ψ_b the objective of the neutral action
-  (r_f = 0.5, P_max) on the same slot (``baseline_objective``, one extra LP while learning):
-  the best action of each slot is unchanged, light and heavy slots weigh alike;
+  (r_f = 0.5, P_max) on the same slot — the state's probe (``features.probe``), so it costs no
+  extra LP: the best action of each slot is unchanged, light and heavy slots weigh alike;
 * exploration: per-vehicle Gaussian noise plus a slot-wide component (the effect of power
   summed over a slot is what the critic must see);
 * actor: one tower per output; the untrained policy starts at P_norm = ``init_p_norm`` and
@@ -36,14 +36,12 @@ import torch
 from torch import nn
 
 from edgesched.core.config import Config
-from edgesched.core.contracts import OffloadProblem, ResourceInput, StageChoice, StageError
+from edgesched.core.contracts import ResourceInput, StageChoice, StageError
 from edgesched.core.rng import episode_seed, slot_rng
 from edgesched.core.rng import rng as named_rng
 from edgesched.core.types import Allocation
 from edgesched.learning import checkpoint as ckpt
 from edgesched.learning.replay_buffer import Field, ReplayBuffer
-from edgesched.model.channels import allocation_rates, dbm_to_w
-from edgesched.model.queues import simulate
 from edgesched.offload.lp import LpOffload
 from edgesched.resources.ddpg import features as feat
 from edgesched.resources.ddpg.networks import Critic
@@ -58,22 +56,6 @@ from edgesched.resources.ddpg.policy import (
     read_checkpoint,
     set_threads,
 )
-from edgesched.resources.mapping import mean_gain_db, priority_allocation
-
-
-def baseline_objective(cfg: Config, lp: Any, inp: ResourceInput, prob: OffloadProblem) -> float:
-    """Ψ_b(s): the objective of the reference action (r_f = 0.5 and P = P_max for every
-    vehicle, through the same RB mapping) on the slot of ``prob``, LP with Q̂ = 0.  A function
-    of the state only: the learning target (Ψ_b − Ψ_drl) / Ψ_b keeps each slot's best action
-    and puts light and heavy slots on one scale."""
-    ch = cfg.channel
-    m = inp.size_mb.shape[0]
-    power = np.full((m, 2), ch.p_max_dbm)
-    split = feat.mapping_split(inp.size_mb, inp.links, mean_gain_db(inp.links), cfg)
-    alloc = priority_allocation(np.full(m, 0.5), power, inp.size_mb, inp.links, ch.rb_time_units, split)
-    rates = allocation_rates(alloc, inp.links.gain_db, ch)
-    p = OffloadProblem(prob.bits, prob.deadline_s, rates, dbm_to_w(power), prob.assoc, prob.n_uavs, prob.e_flight)
-    return float(simulate(p, lp.solve(p, np.zeros((m, 2))).gamma, cfg).objective)
 
 
 def buffer_fields() -> dict[str, Field]:
@@ -110,7 +92,6 @@ class Ddpg:
         self.opt_c = torch.optim.Adam(self.critic.parameters(), lr=r.critic_lr)
         self.buffer = ReplayBuffer(r.buffer_size, buffer_fields())
         self.sample_rng = named_rng(seed, "ddpg.replay")
-        self.lp = LpOffload(cfg) if r.reward_baseline == "uniform" else None
         self.updates = 0
         self.last_losses = (float("nan"), float("nan"))
 
@@ -213,22 +194,20 @@ class LearningDdpgResources(DdpgResources):
         self.cfg = cfg
         self.actor = self.algo.actor
         self.info = {}
-        self._pending: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.lp = LpOffload(cfg)
+        self._pending: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
         self.transitions = 0
         self.reward_sum = 0.0
         self.last_index = -1
 
-    def decide(self, inp: ResourceInput) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def allocate(self, inp: ResourceInput) -> Allocation:
         r = self.cfg.resources
-        x, active, q_db = feat.observe(inp.size_mb, inp.links, inp.uav_pos.shape[0], self.cfg)
+        x, active, q_db, pr = self.state(inp)
         a = act(self.actor, x, r.action_eps)
         g = slot_rng(self.seed, inp.slot, "ddpg.noise")
         noise = g.standard_normal(a.shape) * r.noise_std + g.standard_normal((1, a.shape[1])) * r.noise_common_std
-        return x, active, q_db, np.clip(a + noise, r.action_eps, 1.0 - r.action_eps)
-
-    def allocate(self, inp: ResourceInput) -> Allocation:
-        x, active, q_db, a = self.decide(inp)
-        self._pending[int(inp.slot)] = (x, a.astype(np.float32), active.astype(np.float32))
+        a = np.clip(a + noise, r.action_eps, 1.0 - r.action_eps)
+        self._pending[int(inp.slot)] = (x, a.astype(np.float32), active.astype(np.float32), pr.outcome.objective)
         return allocation(a, inp, q_db, self.cfg)
 
     def observe(self, fb: Any) -> None:
@@ -236,14 +215,14 @@ class LearningDdpgResources(DdpgResources):
         item = self._pending.pop(int(fb.slot), None)
         if item is None:
             return
-        x, a, mask = item
+        x, a, mask, probe_obj = item
         x2 = m2 = None
         if fb.next_inp is not None:
             nxt = self._pending.get(int(fb.next_inp.slot))
             if nxt is not None:
                 x2, m2 = nxt[0], nxt[2]
             else:
-                x2, act2, _ = feat.observe(fb.next_inp.size_mb, fb.next_inp.links, fb.next_inp.uav_pos.shape[0], self.cfg)
+                x2, act2, _, _ = self.state(fb.next_inp)
                 m2 = act2.astype(np.float32)
         if mask.sum() == 0:
             return
@@ -254,8 +233,8 @@ class LearningDdpgResources(DdpgResources):
         else:      # no per-vehicle outcome: share Ψ_drl equally over the active vehicles
             cost = mask * (float(fb.psi_drl) / float(mask.sum()))
         base = np.nan
-        if self.algo.lp is not None and drl is not None:
-            base = baseline_objective(self.cfg, self.algo.lp, fb.inp, drl.problem)
+        if self.cfg.resources.reward_baseline == "uniform" and drl is not None:   # Ψ_b: the probe, same flight energy
+            base = probe_obj + self.cfg.weights.omega2 * drl.problem.e_flight
         self.last_index = self.algo.buffer.push(x=x, a=a, mask=mask, cost=cost, x2=x2, mask2=m2, r=reward, base=base,
                                                 done=1.0 if x2 is None else 0.0, slot=int(fb.slot))
         self.transitions += 1

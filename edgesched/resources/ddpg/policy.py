@@ -22,6 +22,7 @@ from edgesched.core.config import Config
 from edgesched.core.contracts import ResourceInput, StageError
 from edgesched.core.types import Allocation
 from edgesched.learning import checkpoint as ckpt
+from edgesched.offload.lp import LpOffload
 from edgesched.resources.ddpg import features as feat
 from edgesched.resources.ddpg.networks import ACTION_STREAM, Actor, FrozenActor
 from edgesched.resources.mapping import priority_allocation
@@ -99,10 +100,17 @@ class DdpgResources:
             self.info = {}
         self.actor = actor
         self._frozen = FrozenActor(actor)          # weights fixed: one batched matmul per layer
+        self.lp = LpOffload(cfg)                   # the probe's LP (features.probe)
+
+    def state(self, inp: ResourceInput) -> tuple[np.ndarray, np.ndarray, np.ndarray, feat.Probe]:
+        """(x, active, quality_db, probe): the MDP state of the slot."""
+        pr = feat.probe(inp.size_mb, inp.links, inp.uav_pos.shape[0], self.cfg, self.lp)
+        x, active, q_db = feat.observe(inp.size_mb, inp.links, inp.uav_pos.shape[0], self.cfg, pr)
+        return x, active, q_db, pr
 
     def decide(self, inp: ResourceInput) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(x, active, quality_db, a): the state and the greedy action μ(s)."""
-        x, active, q_db = feat.observe(inp.size_mb, inp.links, inp.uav_pos.shape[0], self.cfg)
+        x, active, q_db, _ = self.state(inp)
         return x, active, q_db, act(self._frozen, x, self.cfg.resources.action_eps)
 
     def allocate(self, inp: ResourceInput) -> Allocation:

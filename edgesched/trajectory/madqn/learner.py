@@ -100,11 +100,12 @@ class LearningMadqnTrajectory(MadqnTrajectory):
         self.seed = int(seed)
         self._pending: dict[int, tuple[np.ndarray, int, float]] = {}
 
-    def choose(self, obs: np.ndarray, slot: int, u: int) -> int:
+    def choose(self, qv: np.ndarray, slot: int, u: int, safe: np.ndarray) -> int:
         gen = slot_rng(self.seed, slot, f"madqn.explore.{u}")
         if gen.random() < self.algo.epsilon():
-            return int(gen.choice(np.flatnonzero(self.allowed)))
-        return super().choose(obs, slot, u)
+            ok = np.flatnonzero(self.allowed & safe)
+            return int(gen.choice(ok if ok.size else np.flatnonzero(self.allowed)))
+        return super().choose(qv, slot, u, safe)
 
     def after_plan(self, obs_all: list[np.ndarray], acts: list[int], shares: np.ndarray) -> None:
         ag, q = self.algo, self.cfg.madqn

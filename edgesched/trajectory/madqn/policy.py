@@ -5,27 +5,32 @@ One DQN agent per UAV chooses one move of a discrete 3-D move set every slot:
     hover, ±x, ±y (l_max^h), the 4 horizontal diagonals (l_max^h, optional), ±z (l_max^v)
 
 UAVs decide in index order (as the SOCP does); each one observes, around its previous
-position, a ``G × G`` grid over ±s_r (sensing range) with five channels
+position, a ``G × G`` grid over ±s_r (sensing range) with six channels
 
-    free     vehicles sensed in the cell that no peer covers   (/ madqn.count_scale)
-    load     their task load D_j                                (/ madqn.load_scale_mb)
-    masked   sensed vehicles a peer already covers              (/ count_scale)
-    inside   1 if the cell centre lies inside the flight area (eq. 1)
-    peers    other UAVs whose position falls in the cell
+    free       vehicles sensed in the cell that no peer covers   (/ madqn.count_scale)
+    load       their task load D_j                                (/ madqn.load_scale_mb)
+    masked     sensed vehicles a peer already covers              (/ count_scale)
+    inside     1 if the cell centre lies inside the flight area (eq. 1)
+    peers      other UAVs whose position falls in the cell
+    too_close  1 if the cell centre lies within d_min of a peer (eq. 3)
 
 "peer" positions are the most recent ones (already moved UAVs: new, the others: previous),
-so vehicles covered by peers are masked, as in the paper's observation space.  Seven
-scalars follow: normalised altitude, x, y, coverage radius / s_r, free vehicles inside the
-current disc, and the offset to the nearest peer.
+so vehicles covered by peers are masked, as in the paper's observation space.  Nine scalars
+follow, all relative to the UAV and independent of how many peers there are (one network
+for 5–20 UAVs): normalised altitude, coverage radius / s_r, free vehicles inside the current
+disc, the offset and distance (/ d_min) to the nearest peer, peers within s_r, and the
+distances to the nearer flight-area edges.
 
 Reward: UAV u's share of R_t = Σ_j s_j − ω_h Σ_u h_u − ω_e E_flight (paper §V-A),
 
     r_u = Σ_j α_uj / max(1, Σ_k α_kj) − ω_h h_u − ω_e E_u,      Σ_u r_u = R_t exactly.
 
-Safety: a move that breaks d_min (eq. 3, against the peers' most recent positions — the
-same order argument as the SOCP's: every UAV keeps d_min from the earlier UAVs' new and the
-later UAVs' previous positions, so hovering stays feasible), the movement limits or the
-flight box is rejected and the UAV hovers (counted as a fallback).
+Safety (``trajectory.safety``): the moves that would break d_min (eq. 3, against the peers'
+most recent positions — the same order argument as the SOCP's: every UAV keeps d_min from the
+earlier UAVs' new and the later UAVs' previous positions, so hovering stays feasible), the
+movement limits or the flight box are masked out before the greedy choice (action masking;
+``masked_moves`` counts the slots where the unmasked greedy move was unsafe); only when no move
+is safe does the UAV take the safe fallback (``rejected_moves``, counted as fallbacks).
 
 The agents share one Q-network (parameter sharing: each UAV acts on its own observation,
 so any number of UAVs works).  Inference is greedy (argmax, ties → lowest index) and a
@@ -56,8 +61,8 @@ from edgesched.trajectory.safety import MoveLimits, is_safe
 
 CHECKPOINT_FORMAT = "edgesched-madqn"
 CHECKPOINT_VERSION = 1
-GRID_CHANNELS = ("free", "load", "masked", "inside", "peers")
-SCALARS = ("z", "x", "y", "radius", "free_in_disc", "peer_dx", "peer_dy")
+GRID_CHANNELS = ("free", "load", "masked", "inside", "peers", "too_close")
+SCALARS = ("z", "radius", "free_in_disc", "peer_dx", "peer_dy", "peer_dist", "peers_in_range", "edge_x", "edge_y")
 
 
 # ====================================================================== the MDP
@@ -125,23 +130,33 @@ def observe(u: int, pos: np.ndarray, vehicle_xy: np.ndarray, size_mb: np.ndarray
         inside = (np.abs(prel) < sr).all(axis=1)
         pij = cells(prel[inside])
         np.add.at(grid[4], (pij[:, 0], pij[:, 1]), 1.0)
+        # cells whose centre a move into would break d_min with some peer (eq. 3)
+        cdx = centres[:, None, None] - prel[None, None, :, 0]
+        cdy = centres[None, :, None] - prel[None, None, :, 1]
+        grid[5] = (np.hypot(cdx, cdy) < ua.d_min_m).any(axis=2)
     grid[0] /= q.count_scale
     grid[2] /= q.count_scale
     grid[1] /= q.load_scale_mb
 
+    # everything relative to the UAV and independent of the number of peers
     radius = float(coverage_radius(own[2], ua.theta_max_deg))
     sc = np.zeros(len(SCALARS))
     sc[0] = (own[2] - ua.z_min_m) / (ua.z_max_m - ua.z_min_m)
-    sc[1] = (own[0] - ua.x_min_m) / (ua.x_max_m - ua.x_min_m)
-    sc[2] = (own[1] - ua.y_min_m) / (ua.y_max_m - ua.y_min_m)
-    sc[3] = radius / sr
-    sc[4] = float((free & (dist <= radius)).sum()) / q.count_scale
+    sc[1] = radius / sr
+    sc[2] = float((free & (dist <= radius)).sum()) / q.count_scale
     if len(others):
         d = others[:, :2] - own[None, :2]
-        k = int(np.argmin(np.hypot(d[:, 0], d[:, 1])))
-        sc[5:7] = np.clip(d[k] / sr, -2.0, 2.0)
+        dd = np.hypot(d[:, 0], d[:, 1])
+        k = int(np.argmin(dd))
+        sc[3:5] = np.clip(d[k] / sr, -2.0, 2.0)
+        sc[5] = min(dd[k] / ua.d_min_m, 5.0)
+        sc[6] = float((dd <= sr).sum()) / 4.0
     else:
-        sc[5:7] = 2.0
+        sc[3:5] = 2.0
+        sc[5] = 5.0
+    # signed distance to the nearer flight-area edge in x and y, over s_r
+    sc[7] = np.clip(min(own[0] - ua.x_min_m, ua.x_max_m - own[0]) / sr, 0.0, 2.0)
+    sc[8] = np.clip(min(own[1] - ua.y_min_m, ua.y_max_m - own[1]) / sr, 0.0, 2.0)
     return np.concatenate([grid.ravel(), sc]).astype(np.float32)
 
 
@@ -244,9 +259,9 @@ class MadqnTrajectory:
         self.r_t_sum = 0.0
         self.slots = 0
 
-    def choose(self, obs: np.ndarray, slot: int, u: int) -> int:
-        qv = np.where(self.allowed, q_values(self.q, obs), -np.inf)
-        return int(np.argmax(qv))            # ties → lowest index
+    def choose(self, qv: np.ndarray, slot: int, u: int, safe: np.ndarray) -> int:
+        """Greedy over the safe moves (ties → lowest index)."""
+        return int(np.argmax(np.where(self.allowed & safe, qv, -np.inf)))
 
     def after_plan(self, obs_all: list[np.ndarray], acts: list[int], shares: np.ndarray) -> None:
         """Hook for the learning stage (``learner.LearningMadqnTrajectory``)."""
@@ -257,14 +272,18 @@ class MadqnTrajectory:
         veh = np.asarray(inp.vehicle_pos, float).reshape(-1, 2)
         size = np.asarray(inp.size_mb, float)
         pos = prev.copy()
-        obs_all, acts, rejected = [], [], []
+        obs_all, acts, rejected, masked = [], [], [], 0
         for u in range(prev.shape[0]):
             obs = observe(u, pos, veh, size, cfg)
-            a = self.choose(obs, int(inp.slot), u)
-            cand = prev[u] + self.moves[a]
-            if self.fixed_altitude is not None:
-                cand[2] = fixed_altitude_z(float(prev[u, 2]), self.fixed_altitude, cfg)
             others = np.delete(pos, u, axis=0)[:, :2]
+            cands = prev[u][None, :] + self.moves
+            if self.fixed_altitude is not None:
+                cands[:, 2] = fixed_altitude_z(float(prev[u, 2]), self.fixed_altitude, cfg)
+            safe = np.array([is_safe(c, prev[u], others, self.limits) for c in cands])   # action masking (eq. 1, 3, 4)
+            qv = q_values(self.q, obs)
+            a = self.choose(qv, int(inp.slot), u, safe)
+            masked += int(not safe[int(np.argmax(np.where(self.allowed, qv, -np.inf)))])   # greedy wanted an unsafe move
+            cand = cands[a]
             if not is_safe(cand, prev[u], others, self.limits):
                 rejected.append(u)
                 cand = prev[u].copy()
@@ -281,7 +300,7 @@ class MadqnTrajectory:
         self.slots += 1
         self.after_plan(obs_all, acts, shares)
         info = {"actions": [self.move_names[a] for a in acts], "rejected_moves": len(rejected),
-                "fallback_uavs": rejected, "fixed_altitude": self.fixed_altitude}
+                "masked_moves": masked, "fallback_uavs": rejected, "fixed_altitude": self.fixed_altitude}
         return TrajectoryResult(pos=pos, covered=claim_coverage(veh, pos, cfg), fallbacks=len(rejected),
                                 solve_ms=[0.0] * prev.shape[0], info=info)
 

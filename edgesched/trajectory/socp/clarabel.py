@@ -146,6 +146,7 @@ class ClarabelLocalSolver:
         q = self._q.copy()
         c2 = 2.0 * p.w_eng * p.c_xy
         q[X], q[Y] = -c2 * xp, -c2 * yp
+        q[self.S0:self.R0] = -p.beta_count * prob.weight     # −β_count Σ w_j s_j: covered vehicles count
         q[self.R0:self.N0] = p.beta1 * prob.weight
         q[self.N0:] = p.beta2 * prob.weight
 

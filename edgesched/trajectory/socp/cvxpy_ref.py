@@ -37,7 +37,8 @@ class CvxpyLocalSolver:
         # J_eng, eq. (energy_term)
         j_eng = p.w_eng * (p.c_xy * cp.sum_squares(self.p - self.p_prev) + p.c_up * cp.pos(dz) + p.c_down * cp.pos(-dz))
         objective = (p.beta1 * cp.sum(cp.multiply(self.w, r)) + p.beta2 * cp.sum(cp.multiply(self.w, N))
-                     + p.beta3 * self.z + j_eng)                                          # (local_obj)
+                     + p.beta3 * self.z + j_eng                                           # (local_obj)
+                     - p.beta_count * cp.sum(cp.multiply(self.w, s)))                     # covered count (R_t)
         cons = [
             cp.norm(self.p_veh - cp.reshape(self.p, (1, 2), order="C"), 2, axis=1)
             <= self.z * p.tan_theta - p.cover_margin + p.m_linear * (1 - s) + N,         # (local_con_soc)

@@ -46,6 +46,7 @@ class SocpParams:
     max_sensed: int
     max_iter: int
     fixed_altitude: float | None = None   # None: variable altitude; else z is pinned (Fig. position_coverage)
+    beta_count: float = 0.0               # weight of Σ s_j (count of covered vehicles, as in R_t)
 
     @classmethod
     def from_config(cls, cfg: Config, fixed_altitude: float | None = None) -> "SocpParams":
@@ -53,11 +54,14 @@ class SocpParams:
         return cls(
             beta1=s.beta1, beta2=s.beta2, beta3=s.beta3, w_eng=s.w_eng, c_xy=s.c_xy, c_up=s.c_up,
             c_down=s.c_down, m_linear=s.m_linear_m, n_max=s.n_max_m, r_min=s.r_min,
-            tan_theta=math.tan(math.radians(u.theta_max_deg)), sensing_range=u.sensing_range_m,
+            tan_theta=math.tan(math.radians(u.theta_max_deg)),
+            sensing_range=(u.l_max_h_m + u.z_max_m * math.tan(math.radians(u.theta_max_deg)) if s.sensing == "cell"
+                           else u.sensing_range_m),
             l_max_h=u.l_max_h_m, l_max_v=u.l_max_v_m, d_min=u.d_min_m,
             x_min=u.x_min_m, x_max=u.x_max_m, y_min=u.y_min_m, y_max=u.y_max_m,
             z_min=u.z_min_m, z_max=u.z_max_m, margin=s.safety_margin_m, cover_margin=s.coverage_margin_m,
             max_sensed=int(s.max_sensed), max_iter=int(s.max_iter), fixed_altitude=fixed_altitude,
+            beta_count=float(s.beta_count),
         )
 
     def buckets(self) -> list[int]:
@@ -153,7 +157,8 @@ def pack_problem(own_prev: np.ndarray, others_xy: np.ndarray, vehicle_xy: np.nda
     then nearest.  K is the smallest compiled size that holds them.
     """
     own_prev = np.asarray(own_prev, float)
-    eff = np.flatnonzero((weight > 0) & (load_mb > 0))
+    # with the count term every unmasked vehicle can change the optimum, tasks or not
+    eff = np.flatnonzero((weight > 0) & ((load_mb > 0) | (params.beta_count > 0)))
     if eff.size > params.max_sensed:
         d2 = ((vehicle_xy[eff] - own_prev[None, :2]) ** 2).sum(axis=1)
         order = np.lexsort((eff, d2, -load_mb[eff]))   # heaviest, then nearest, then index
