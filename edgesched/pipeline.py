@@ -18,6 +18,7 @@ import numpy as np
 from edgesched import records
 from edgesched.core.config import Config, config_hash
 from edgesched.core.contracts import (
+    MacroFeedback,
     MacroInput,
     MacroResult,
     OffloadProblem,
@@ -195,6 +196,11 @@ class Pipeline:
         else:                               # Algorithm 1: LP(2)'s ratios on the (macro-adjusted) allocation
             final = prev
         timings["lp"] = float(np.sum(lp_ms))
+        observe = getattr(self.macro, "observe", None)
+        if observe is not None:
+            observe(MacroFeedback(inp.slot, changed, final.label.startswith("macro"),
+                                  float(without_macro.outcome.objective - final.outcome.objective),
+                                  float(without_macro.outcome.objective)))
         self.queues.record(size, links.assoc, final.solution.gamma, final.outcome)
 
         # 7. learning hook (reward decoupling: Ψ_drl of the resources stage's own allocation)

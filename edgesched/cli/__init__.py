@@ -19,6 +19,7 @@ COMMANDS = [
     ("train", "train"),
     ("plot", "plot"),
     ("profile_llm", "profile_llm"),
+    ("llm_examples", "llm_examples"),
     ("evaluate", "eval_cmd"),
     ("bound", "bound"),
     ("config_cmd", "config"),

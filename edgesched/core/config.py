@@ -306,7 +306,8 @@ class LlmConfig:
     cache_dir: str = c("", IMPL + ": empty = $CACHE_DIRECTORY or ~/.cache/edgesched", "", "prefix KV-cache directory")
     n_threads: int = c(2, IMPL, "", "llama.cpp threads (pinned)")
     n_ctx: int = c(4096, IMPL, "", "context length")
-    token_budget: int = c(96, IMPL, "tokens", "max generated tokens per call")
+    token_budget: int = c(24, IMPL + ": issue 14 (≤ 24 sampled tokens; the grammar-forced ones are injected)", "tokens",
+                          "max SAMPLED output tokens per call (jump-forward tokens are not counted)")
     wall_budget_ms: float = c(600.0, IMPL, "ms", "wall-clock budget per call in serve")
     budget_safety: float = c(1.5, IMPL + ": per-token estimates drift with load and context length", "",
                              "serve: a suffix chunk or decode step starts only if its estimated time × this fits in the budget")
@@ -314,18 +315,28 @@ class LlmConfig:
                              "serve: when the wall budget ends before the model has written a complete action, apply the "
                              "heuristic's actions instead (counted in macro_llm.fallbacks)")
     surplus_slack_s: float = c(0.4, IMPL, "s", "surplus = finishes this much before the deadline with > 1 RB")
-    max_listed: int = c(6, IMPL, "", "failed / surplus tasks listed in the prompt, each")
+    max_listed: int = c(3, IMPL + ": keeps the dynamic part ≤ 64 tokens at any vehicle count", "",
+                        "failed / surplus tasks listed in the prompt, each")
     n_batch: int = c(512, IMPL, "tokens", "llama.cpp batch size (prefix evaluated in chunks of this)")
     eval_chunk: int = c(64, IMPL, "tokens", "dynamic suffix evaluated in chunks of this; serve checks its wall budget between chunks")
-    use_extra_bufts: bool = c(False, IMPL + ": llama.cpp's repacked/AMX weight buffers crash (SIGSEGV) on multi-token batches on this CPU",
+    use_extra_bufts: bool = c(True, IMPL + ": measured 2.5-3.5x faster prompt evaluation (benchmarks/llm_decision.py); "
+                              "needs llm.requantize on CPUs with AMX (llama.cpp's AMX path crashes on Q4_0/Q4_1 batches)",
                               "", "llama.cpp extra buffer types (weight repacking)")
-    max_actions: int = c(4, IMPL, "", "macro actions per reply (JSON Schema maxItems; more are rejected)")
-    rationale_max_chars: int = c(120, IMPL, "chars", "JSON Schema maxLength of the rationale")
-    narrow_grammar: bool = c(True, IMPL, "", "restrict the grammar's vehicle ids to the listed failed/surplus vehicles")
+    requantize: str = c("IQ4_NL", IMPL + ": IQ4_NL is repacked (AVX2 8x8 kernels) but not an AMX type; made once, "
+                        "kept in llm.cache_dir", "", "re-quantise the model to this llama.cpp type first ('' = use it as it is)")
+    max_actions: int = c(3, IMPL, "", "macro actions per reply (the grammar's bound; the checker rejects more)")
+    rationale_max_chars: int = c(16, IMPL + ": fits the sampled-token budget after two or three actions", "chars",
+                                 "longest rationale the grammar admits")
+    history_slots: int = c(3, IMPL + ": the paper's historical feedback, within the dynamic part's budget", "",
+                           "effects of the last k called slots' adjustments shown in the prompt (0 = none)")
     jump_forward: bool = c(True, IMPL + ": grammar-forced text (keys, punctuation, enum tails) is injected, not decoded", "",
                            "jump-forward decoding: forced tokens evaluated in one batch with each sampled token")
-    n_examples: int = c(3, IMPL, "", "few-shot examples written by make_examples")
-    example_seed: int = c(7, IMPL, "", "seed of the synthetic slots behind the few-shot examples")
+    n_examples: int = c(4, IMPL, "", "few-shot examples written by make_examples")
+    example_seed: int = c(900, IMPL + ": a training seed (eval.seed_base and the bundled traces are never used)", "",
+                          "generator seed of the trace the few-shot examples are drawn from")
+    example_writer: str = c("pattern", IMPL + ": measured on training traces (docs/llm.md)", "",
+                            "who answers the example slots: pattern (one consistent rule, checked by the LP) | teacher (search)")
+    example_load_mb: float = c(50.0, IMPL + ": the regime where tasks fail", "Mb", "task load of that trace")
     profile_prefix_tokens: list = c([256, 512, 1024, 2048], IMPL, "tokens", "profile-llm: static prefix lengths")
     profile_dynamic_tokens: int = c(128, IMPL, "tokens", "profile-llm: dynamic suffix length")
     profile_repeats: int = c(3, IMPL, "", "profile-llm: repeats per prefix length (medians reported)")
@@ -583,6 +594,8 @@ def validate(cfg: Config) -> None:
         (cfg.pipeline.final in ("lp2", "best"), "pipeline.final must be 'lp2' or 'best'"),
         (cfg.flight.model in ("rotary-wing", "paper"), "flight.model must be 'rotary-wing' or 'paper'"),
         (cfg.socp.sensing in ("cell", "local"), "socp.sensing must be 'cell' or 'local'"),
+        (cfg.llm.example_writer in ("pattern", "teacher"), "llm.example_writer must be 'pattern' or 'teacher'"),
+        (cfg.llm.requantize in ("", "IQ4_NL", "Q4_0", "Q8_0"), "llm.requantize must be '', 'IQ4_NL', 'Q4_0' or 'Q8_0'"),
         (cfg.lp.capacity_factor > 0, "lp.capacity_factor must be > 0"),
         (cfg.mobility.speed_min_mps <= cfg.mobility.speed_max_mps, "mobility speed bounds reversed"),
         (cfg.tasks.deadline_s > 0, "tasks.deadline_s must be > 0"),

@@ -108,6 +108,17 @@ class MacroResult:
     timings_ms: dict[str, float] = field(default_factory=dict)  # wall-clock, kept out of assignments
 
 
+@dataclass(frozen=True)
+class MacroFeedback:
+    """What became of a slot's adjustment (the paper's "historical feedback"): given to a
+    macro stage that has an ``observe`` method, after the final ratios were chosen."""
+    slot: int
+    changed: bool       # the stage changed the allocation
+    kept: bool          # the final ratios are those of the adjusted allocation
+    gain: float         # objective without the macro stage − final objective
+    base: float         # objective without the macro stage
+
+
 class MacroPolicy(Protocol):
     name: str
 

@@ -25,11 +25,10 @@ import numpy as np
 from scipy.optimize import Bounds, LinearConstraint, linprog, milp
 
 from edgesched.core.config import Config
-from edgesched.core.contracts import MacroInput, MacroResult, OffloadProblem
+from edgesched.core.contracts import MacroInput, MacroResult
 from edgesched.core.types import Allocation, Outcome
-from edgesched.model.channels import allocation_rates, dbm_to_w
-from edgesched.model.queues import capacities_mb, simulate
-from edgesched.offload.lp import LpOffload
+from edgesched.model.queues import capacities_mb
+from edgesched.offload.lp import LpOffload, score_allocation
 
 
 def served_bits_bound(size_mb: np.ndarray, assoc: np.ndarray, gain_db: np.ndarray, n_uavs: int, cfg: Config) -> float:
@@ -89,12 +88,8 @@ class SearchMacro:
         self.stats = SearchStats()
 
     def _score(self, inp: MacroInput, alloc: Allocation, e_flight: float) -> tuple[float, Outcome]:
-        rates = allocation_rates(alloc, inp.links.gain_db, self.cfg.channel)
-        prob = OffloadProblem(inp.size_mb * 1e6, inp.deadline_s, rates, dbm_to_w(alloc.power_dbm), inp.links.assoc,
-                              len(inp.uav_ids), e_flight)
-        out = simulate(prob, self.lp.solve(prob, np.zeros((len(inp.size_mb), 2))).gamma, self.cfg)
         self.stats.evaluations += 1
-        return out.objective, out
+        return score_allocation(inp, alloc, self.cfg, self.lp, e_flight)
 
     def adjust(self, inp: MacroInput) -> MacroResult:
         t0 = time.perf_counter()

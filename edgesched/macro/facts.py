@@ -1,14 +1,27 @@
 """Failed and surplus tasks of a slot, from the first LP's executed outcome (Algorithm 1:
-"Identify failed_tasks and surplus_tasks based on T_comp").
+"Identify failed_tasks and surplus_tasks based on T_comp"), with what a good action needs.
 
 failed  = active task whose completion T_m exceeds its deadline T_max (slack ξ_m > 0);
 surplus = task that finishes at least ``llm.surplus_slack_s`` before its deadline while one
-          of its links holds more than one RB (a vehicle without a task that still holds
-          RBs finishes at t = 0 and counts as surplus: its RBs are idle).
+          of its links holds more than one cell (a vehicle without a task that still holds
+          cells finishes at t = 0 and counts as surplus: its cells are idle).
+
+Per link the facts carry two estimates, in cells of the time–frequency grid, assuming a
+link's rate grows in proportion to its cells (eq. 5 with k_l cells, one gain per link):
+
+* ``need`` (failed links) — cells to add so that the branch behind the link ends by the
+  deadline: its upload u = D γ / R must shrink by the overrun e, so k' = ⌈k u / (u − e)⌉.
+  A branch that is on time while the local part is late: cells for a rate ξ/T_max higher,
+  so the LP can move that share of the task off the vehicle.  Capped at ``NEED_CAP``
+  (also when the upload alone cannot absorb the overrun).
+* ``give`` (surplus links) — cells the link can lose while its task stays on time: its
+  upload may grow by the spare time s, k'' = ⌈k u / (u + s)⌉, give = k − max(1, k'');
+  a link carrying no bits can give all but one.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,6 +31,9 @@ from edgesched.core.contracts import MacroInput
 from edgesched.core.types import G2A, LINK_NAMES, V2I
 
 T_CAP_S = 99.99   # times shown in prompts are capped (an unserved branch may be infinite)
+NEED_CAP = 9      # need / give are single digits (one token each in the prompt)
+LOW_POWER_DB = 0.5   # a link this far below P_max has a low power: shown (pX) and offered an update
+_BRANCH_COL = {V2I: 2, G2A: 1}     # OffloadSolution.gamma columns [local, UAV, BS]
 
 
 @dataclass(frozen=True)
@@ -26,6 +42,8 @@ class LinkFact:
     n_cells: int         # cells of the time–frequency grid the link holds
     power_dbm: float
     t_branch_s: float    # completion of the branch behind the link (v2i → BS, g2a → UAV)
+    need: int = 0        # failed task: cells to add (see the module doc)
+    give: int = 0        # surplus task: cells it can spare and stay on time
 
     @property
     def name(self) -> str:
@@ -35,7 +53,7 @@ class LinkFact:
 @dataclass(frozen=True)
 class TaskFact:
     m: int               # position in the slot
-    vehicle: int         # vehicle id
+    vehicle: int | str   # vehicle id
     size_mb: float
     t_s: float           # T_m
     deadline_s: float
@@ -54,7 +72,7 @@ class TaskFact:
 class SlotFacts:
     slot: int
     failed: tuple[TaskFact, ...]     # listed (≤ max_listed), longest tail first
-    surplus: tuple[TaskFact, ...]    # listed (≤ max_listed), most spare first
+    surplus: tuple[TaskFact, ...]    # listed (≤ max_listed), most spare first, only links with give ≥ 1
     n_failed: int                    # before the listing cut
     n_surplus: int
 
@@ -78,25 +96,68 @@ def surplus_mask(inp: MacroInput, slack_s: float) -> np.ndarray:
     return (~failed_mask(inp)) & (np.asarray(inp.deadline_s, float) - t >= slack_s) & (counts.max(axis=1) > 1)
 
 
-def _task(inp: MacroInput, m: int, donors_only: bool) -> TaskFact:
+def upload_s(inp: MacroInput, m: int, link: int) -> float:
+    """D_m γ / R of the branch behind ``link`` (0 when the branch carries nothing)."""
+    bits = float(inp.size_mb[m]) * 1e6 * float(inp.lp.gamma[m, _BRANCH_COL[link]])
+    rate = float(inp.rates[m, link])
+    if bits <= 0:
+        return 0.0
+    return bits / rate if rate > 0 else math.inf
+
+
+def cells_needed(k: int, upload: float, overrun: float, late_share: float) -> int:
+    """``need`` of one failed link (module doc)."""
+    if k <= 0:
+        return 2
+    if overrun > 0:                      # this branch is late
+        if not math.isfinite(upload) or upload <= overrun:
+            return NEED_CAP
+        return int(min(NEED_CAP, max(1, math.ceil(k * upload / (upload - overrun) - 1e-9) - k)))
+    return int(min(NEED_CAP, max(1, math.ceil(k * late_share - 1e-9))))
+
+
+def cells_to_give(k: int, upload: float, spare: float) -> int:
+    """``give`` of one surplus link (module doc)."""
+    if k <= 1:
+        return 0
+    if upload <= 0:
+        return min(NEED_CAP, k - 1)
+    if not math.isfinite(upload):
+        return 0
+    keep = max(1, math.ceil(k * upload / (upload + max(spare, 0.0)) - 1e-9))
+    return int(min(NEED_CAP, max(0, k - keep)))
+
+
+def _task(inp: MacroInput, m: int, failed: bool) -> TaskFact:
     out = inp.outcome
     counts = inp.alloc.counts()
-    branch_t = (out.t_bs, out.t_uav)
-    usable = [V2I] + ([G2A] if inp.links.assoc[m] >= 0 else [])
-    links = tuple(
-        LinkFact(l, int(counts[m, l]), float(inp.alloc.power_dbm[m, l]), _t(branch_t[l][m]))
-        for l in usable if not donors_only or counts[m, l] > 1)
+    branch_t = {V2I: out.t_bs, G2A: out.t_uav}
+    deadline = float(inp.deadline_s[m])
     t = _t(out.t_total[m]) if out.active[m] else 0.0
-    return TaskFact(m, int(inp.vehicle_ids[m]), float(inp.size_mb[m]), t, float(inp.deadline_s[m]), links)
+    usable = [V2I] + ([G2A] if inp.links.assoc[m] >= 0 else [])
+    links = []
+    for l in usable:
+        k = int(counts[m, l])
+        tb = _t(branch_t[l][m])
+        up = upload_s(inp, m, l)
+        if failed:
+            need = cells_needed(k, up, tb - deadline, (t - deadline) / deadline)
+            links.append(LinkFact(l, k, float(inp.alloc.power_dbm[m, l]), tb, need=need))
+        else:
+            give = cells_to_give(k, up, deadline - t)
+            if give >= 1:
+                links.append(LinkFact(l, k, float(inp.alloc.power_dbm[m, l]), tb, give=give))
+    return TaskFact(m, inp.vehicle_ids[m].item() if hasattr(inp.vehicle_ids[m], "item") else inp.vehicle_ids[m],
+                    float(inp.size_mb[m]), t, deadline, tuple(links))
 
 
 def slot_facts(inp: MacroInput, cfg: Config) -> SlotFacts:
     """The failed and surplus tasks the macro stage works on, in a fixed order."""
     fm = np.flatnonzero(failed_mask(inp))
     sm = np.flatnonzero(surplus_mask(inp, cfg.llm.surplus_slack_s))
-    failed = [_task(inp, int(m), donors_only=False) for m in fm]
-    surplus = [_task(inp, int(m), donors_only=True) for m in sm]
-    failed.sort(key=lambda f: (-f.late_s, f.vehicle))
-    surplus.sort(key=lambda s: (-s.spare_s, -sum(l.n_cells for l in s.links), s.vehicle))
+    failed = [_task(inp, int(m), failed=True) for m in fm]
+    surplus = [s for s in (_task(inp, int(m), failed=False) for m in sm) if s.links]
+    failed.sort(key=lambda f: (-f.late_s, str(f.vehicle)))
+    surplus.sort(key=lambda s: (-sum(l.give for l in s.links), -s.spare_s, str(s.vehicle)))
     k = max(0, int(cfg.llm.max_listed))
     return SlotFacts(int(inp.slot), tuple(failed[:k]), tuple(surplus[:k]), len(failed), len(surplus))

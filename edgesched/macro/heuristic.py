@@ -88,11 +88,11 @@ class HeuristicMacro:
         facts = slot_facts(inp, self.cfg)
         base = {"failed": facts.n_failed, "surplus": facts.n_surplus}
         if not facts.failed:
-            return MacroResult(alloc=inp.alloc, info={"called": False, **base},
+            return MacroResult(alloc=inp.alloc, info={"called": False, "decided_by": "none", **base},
                                timings_ms={"total": (time.perf_counter() - t0) * 1e3})
         actions, rationale = heuristic_actions(inp, self.cfg, facts)
         res = check(actions, inp, self.cfg)
-        info = {"called": True, **base, "actions_parsed": len(actions), "accepted": len(res.accepted),
+        info = {"called": True, "decided_by": "heuristic", **base, "actions_parsed": len(actions), "accepted": len(res.accepted),
                 "rejected": len(res.rejected), "by_reason": res.by_reason}
         return MacroResult(alloc=res.alloc, actions=res.accepted, rejected=res.rejected, rationale=rationale,
                            info=info, timings_ms={"total": (time.perf_counter() - t0) * 1e3})

@@ -13,4 +13,4 @@ class NoMacro:
         self.cfg = cfg
 
     def adjust(self, inp: MacroInput) -> MacroResult:
-        return MacroResult(alloc=inp.alloc, info={"called": False})
+        return MacroResult(alloc=inp.alloc, info={"called": False, "decided_by": "none"})

@@ -47,8 +47,9 @@ import highspy
 import numpy as np
 
 from edgesched.core.config import Config
-from edgesched.core.contracts import OffloadProblem
-from edgesched.core.types import G2A, V2I, OffloadSolution
+from edgesched.core.contracts import MacroInput, OffloadProblem
+from edgesched.core.types import G2A, V2I, Allocation, OffloadSolution, Outcome
+from edgesched.model.channels import allocation_rates, dbm_to_w
 from edgesched.model.energy import compute_energy_per_bit
 from edgesched.model.queues import simulate
 
@@ -416,3 +417,15 @@ class LpOffload:
         sol = best[1]
         return OffloadSolution(sol.gamma, sol.t_pred, sol.xi_pred, sol.objective, "optimal",
                                {"rounds": len(seen), "exact": True})
+
+
+def score_allocation(inp: MacroInput, alloc: Allocation, cfg: Config, lp: LpOffload,
+                     e_flight: float | None = None) -> tuple[float, Outcome]:
+    """The executed objective (eq. 26, FIFO queues simulated) of the LP's ratios on ``alloc``
+    for a macro stage's slot: how a search (the reference scheduler, the few-shot teacher)
+    scores a candidate allocation."""
+    rates = allocation_rates(alloc, inp.links.gain_db, cfg.channel)
+    prob = OffloadProblem(inp.size_mb * 1e6, inp.deadline_s, rates, dbm_to_w(alloc.power_dbm), inp.links.assoc,
+                          len(inp.uav_ids), inp.outcome.e_flight if e_flight is None else e_flight)
+    out = simulate(prob, lp.solve(prob, np.zeros((len(inp.size_mb), 2))).gamma, cfg)
+    return float(out.objective), out

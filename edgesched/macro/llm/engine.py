@@ -21,7 +21,9 @@
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import logging
+import os
 import queue
 import threading
 import time
@@ -71,12 +73,15 @@ class EngineParams:
     eval_chunk: int = 64
     use_extra_bufts: bool = False
     budget_safety: float = 1.5      # wall budget: estimated cost × this must fit (not part of the cache key)
+    requantize: str = ""            # "" or a llama.cpp type name (IQ4_NL): re-quantised copy, made once in cache_dir
+    cache_dir: str = ""
 
     @classmethod
-    def from_config(cls, cfg: Config, model_path: str | None = None) -> "EngineParams":
+    def from_config(cls, cfg: Config, model_path: str | None = None, cache_dir: str | Path | None = None) -> "EngineParams":
         l = cfg.llm
         return cls(resolve_model_path(cfg, model_path), int(l.n_ctx), int(l.n_threads), int(l.n_batch),
-                   int(l.eval_chunk), bool(l.use_extra_bufts), float(l.budget_safety))
+                   int(l.eval_chunk), bool(l.use_extra_bufts), float(l.budget_safety), str(l.requantize),
+                   str(cache_dir or kv.default_cache_dir(cfg.llm.cache_dir)))
 
     def state_params(self) -> dict[str, Any]:
         """Everything besides the prompt that shapes the saved state (part of the cache key)."""
@@ -84,6 +89,51 @@ class EngineParams:
 
         return {"n_ctx": self.n_ctx, "n_batch": self.n_batch, "use_extra_bufts": self.use_extra_bufts,
                 "llama_cpp": getattr(llama_cpp, "__version__", "?")}
+
+
+# llama.cpp file types a model may be re-quantised to (llama_ftype values of llama.h)
+REQUANT_FTYPES = {"IQ4_NL": 25, "Q4_0": 2, "Q8_0": 7}
+REQUANT_TENSOR_TYPES = {"IQ4_NL": 20, "Q4_0": 2, "Q8_0": 8}       # ggml_type of every tensor (pure)
+
+
+def requantized_path(src: str, qtype: str, cache_dir: str | Path) -> Path:
+    """Where the re-quantised copy of ``src`` lives (keyed by the source and llama.cpp)."""
+    import llama_cpp
+
+    ver = str(getattr(llama_cpp, "__version__", "0")).replace("/", "_")
+    return Path(cache_dir) / f"model-{kv.model_key(src)}-{qtype.lower()}-llama{ver}.gguf"
+
+
+def requantize(src: str, qtype: str, cache_dir: str | Path, threads: int = 2) -> tuple[str, float]:
+    """(path, seconds spent) of ``src`` re-quantised to ``qtype``, made once: written to a
+    temporary file in ``cache_dir`` and renamed, so a crash never leaves a partial model.
+
+    Why (docs/llm.md): with llama.cpp's extra buffer types on, this CPU's AMX path crashes
+    on the bundled Q4_1 weights (and on Q4_0, which AMX handles too) in multi-token batches;
+    IQ4_NL is not an AMX type, so its weights go to the AVX2 repacked kernels instead."""
+    import llama_cpp as L
+
+    if qtype not in REQUANT_FTYPES:
+        raise EngineError(f"llm.requantize: unknown type {qtype!r} (known: {sorted(REQUANT_FTYPES)})")
+    dst = requantized_path(src, qtype, cache_dir)
+    if dst.is_file():
+        return str(dst), 0.0
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dst.with_suffix(f".tmp{os.getpid()}")
+    t0 = time.perf_counter()
+    p = L.llama_model_quantize_default_params()
+    p.ftype = REQUANT_FTYPES[qtype]
+    p.allow_requantize = True
+    p.pure = True
+    p.nthread = max(1, int(threads))
+    p.token_embedding_type = REQUANT_TENSOR_TYPES[qtype]
+    p.output_tensor_type = REQUANT_TENSOR_TYPES[qtype]
+    rc = L.llama_model_quantize(src.encode(), str(tmp).encode(), p)
+    if rc != 0 or not tmp.is_file():
+        tmp.unlink(missing_ok=True)
+        raise EngineError(f"llama_model_quantize({qtype}) of {src} failed ({rc})")
+    os.replace(tmp, dst)
+    return str(dst), time.perf_counter() - t0
 
 
 @dataclass(frozen=True)
@@ -115,6 +165,7 @@ class Generation:
     n_steps: int = 0            # llama_decode calls after the prompt
     jump: bool = False          # jump-forward decoding was on
     desync: str = ""            # why jump-forward stopped during the call (empty: it did not)
+    n_rebuilds: int = 0         # grammar swaps (one after each complete action that may be followed by another)
 
 
 def _chunks(tokens: Sequence[int], size: int) -> list[list[int]]:
@@ -141,14 +192,23 @@ class _Llama:
 
         logging.getLogger("llama-cpp-python").setLevel(logging.ERROR)
         self.L = L
-        self.p = p
         if not Path(p.model_path).is_file():
             raise EngineError(f"model file not found: {p.model_path}")
         L.llama_backend_init()
+        self.source_path = p.model_path
+        self.requantize_s = 0.0
+        if p.requantize:
+            path, self.requantize_s = requantize(p.model_path, p.requantize, p.cache_dir or kv.default_cache_dir(), p.n_threads)
+            p = dataclasses.replace(p, model_path=path)
+        self.p = p
         mp = L.llama_model_default_params()
         mp.n_gpu_layers = 0
         mp.use_extra_bufts = bool(p.use_extra_bufts)
         self.model = L.llama_model_load_from_file(p.model_path.encode(), mp)
+        if not self.model and p.requantize:      # a damaged cached copy: make it again, once
+            Path(p.model_path).unlink(missing_ok=True)
+            path, self.requantize_s = requantize(self.source_path, p.requantize, p.cache_dir or kv.default_cache_dir(), p.n_threads)
+            self.model = L.llama_model_load_from_file(path.encode(), mp)
         if not self.model:
             raise EngineError(f"llama.cpp could not load {p.model_path}")
         cp = L.llama_context_default_params()
@@ -186,6 +246,8 @@ class _Llama:
         self.lazy_grammar = True        # greedy argmax first, full grammar pass only if it is rejected
         self.n_lazy_hits = 0            # samples taken by the argmax-first shortcut / by the full pass
         self.n_full_passes = 0
+        self.n_healed = 0               # forced runs whose last token was left to the model (token healing)
+        self._sorted_pieces: list[str] | None = None
 
     def close(self) -> None:
         if getattr(self, "ctx", None):
@@ -357,15 +419,47 @@ class _Llama:
         self.n_full_passes += 1
         return int(L.llama_sampler_sample(chain, self.ctx, -1))
 
+    def _pieces(self) -> list[str]:
+        """Sorted text of every vocabulary token (built once; the merge test below)."""
+        if self._sorted_pieces is None:
+            self._sorted_pieces = sorted({self.piece(t).decode("utf-8", "ignore") for t in range(self.n_vocab)} - {""})
+        return self._sorted_pieces
+
+    def can_merge(self, piece: str, chars: frozenset[str], open_: bool) -> bool:
+        """Whether some vocabulary token is ``piece`` followed by more text that may come
+        next (one of ``chars``, or anything when ``open_``)."""
+        import bisect
+
+        pieces = self._pieces()
+        if open_:
+            i = bisect.bisect_right(pieces, piece)
+            return i < len(pieces) and pieces[i].startswith(piece)
+        for c in chars:
+            i = bisect.bisect_left(pieces, piece + c)
+            if i < len(pieces) and pieces[i].startswith(piece + c):
+                return True
+        return False
+
     def _force(self, cur: Any, chain: Any, g: Any, room: int) -> tuple[list[int], bytes, str]:
         """Jump-forward: (tokens, their bytes, error) of the text the grammar forces after
         the output so far, at most ``room`` tokens, each checked against and accepted by the
         grammar sampler and fed to the cursor.  It stops at a token the grammar would reject
-        and, with an error, when the cursor leaves its language (neither is expected)."""
+        and, with an error, when the cursor leaves its language (neither is expected).
+
+        Token healing: when the forced text ends at a choice and its last token could merge
+        with what may follow (``]`` before ``,``/``]``: the vocabulary has ``],`` and ``]]``),
+        that last token is left to the model, which then writes the text as its own
+        tokenization would (as in the few-shot answers) instead of an unusual split."""
         text = cur.forced() if room > 0 else ""
+        toks = self.tokenize(text, special=False)[:room] if text else []
+        if toks:
+            chars, open_, end_ok = cur.next_after(text)
+            if (chars or open_) and self.can_merge(self.piece(toks[-1]).decode("utf-8", "ignore"), chars, open_):
+                toks = toks[:-1]
+                self.n_healed += 1
         acc: list[int] = []
         data = b""
-        for t in self.tokenize(text, special=False)[:room] if text else []:
+        for t in toks:
             if g is not None and not self.allowed(g, t):
                 return acc, data, f"the grammar rejects forced token {t} of {text!r}"
             self.L.llama_sampler_accept(chain, t)
@@ -400,14 +494,23 @@ class _Llama:
             extra = max(0.0, (dt - self.sec_per_decode_token) / (n - 1))
             self.sec_per_batch_token = extra if self.sec_per_batch_token == 0 else 0.7 * self.sec_per_batch_token + 0.3 * extra
 
-    def generate(self, suffix: Sequence[int], max_tokens: int, grammar: str | None,
-                 deadline: float | None, use_prefix: bool = True, jump: Any = None) -> Generation:
-        """Greedy answer after ``suffix``.  With ``jump`` (a ``jump.Automaton`` of the
-        grammar's language) and a grammar: jump-forward decoding — after each sampled token
-        the text the grammar forces is appended as tokens (the grammar sampler accepts each)
-        and evaluated in one batch with the sampled token; the forced text before the first
-        choice is evaluated with the suffix.  ``max_tokens`` counts output tokens, forced
-        and sampled alike."""
+    def _rebuild(self, chain: Any, grammar: str) -> tuple[Any, Any]:
+        """Swap the sampler chain for one with a new grammar (the rest of the reply)."""
+        self.L.llama_sampler_free(chain)
+        return self._new_chain(grammar)
+
+    def generate(self, suffix: Sequence[int], max_tokens: int, constraint: Any = None,
+                 deadline: float | None = None, use_prefix: bool = True, jump: bool = True) -> Generation:
+        """Greedy answer after ``suffix``.
+
+        ``constraint`` (``reply.Constraint`` or None): ``start()`` gives the grammar (GBNF)
+        and the jump-forward cursor of the reply language; ``after(text)`` may replace both
+        as the reply grows (the grammar forbids actions already proposed).  With ``jump``:
+        jump-forward decoding — after each sampled token the text the grammar forces is
+        appended as tokens (the grammar sampler accepts each) and evaluated in one batch with
+        the sampled token; the forced text before the first choice is evaluated with the
+        suffix.  ``max_tokens`` bounds the SAMPLED tokens (the model's choices); forced
+        tokens are bounded by the grammar (and by ``8 × max_tokens + 64`` as a backstop)."""
         L = self.L
         t_start = time.perf_counter()
         timings: dict[str, float] = {}
@@ -418,18 +521,21 @@ class _Llama:
             self.clear()
             base = 0
         self.perf_reset()
+        grammar, cur = constraint.start() if constraint is not None else (None, None)
+        if not jump:
+            cur = None
         chain, g = self._new_chain(grammar)
+        max_out = 8 * max_tokens + 64
         out: list[int] = []
         text = b""
         stop = "wall_budget"
-        n_sampled = n_forced = n_steps = 0
+        n_sampled = n_forced = n_steps = n_rebuilds = 0
         desync = ""
         t_sample = 0.0
         try:
-            cur = jump.cursor() if jump is not None and g is not None else None
             head, head_text = [], b""
             if cur is not None:
-                head, head_text, desync = self._force(cur, chain, g, max_tokens)
+                head, head_text, desync = self._force(cur, chain, g, max_out)
                 if desync:
                     cur = None
             t0 = time.perf_counter()
@@ -447,7 +553,7 @@ class _Llama:
                 n_forced += len(head)
                 text += head_text
                 n_past = base + len(suffix) + len(head)
-                if len(out) >= max_tokens:
+                if max_tokens <= 0:
                     stop = "token_budget"
                     ok = False
             while ok:
@@ -466,10 +572,19 @@ class _Llama:
                 piece = self.piece(tok)
                 text += piece
                 step = [tok]
+                if constraint is not None:
+                    new = constraint.after(text.decode("utf-8", "ignore"))
+                    if new is not None:
+                        chain, g = self._rebuild(chain, new[0])
+                        n_rebuilds += 1
+                        if cur is not None:
+                            cur = new[1]
+                            piece = b""          # the new cursor starts after the text so far
                 if cur is not None:
                     try:
-                        cur.feed(piece)
-                        forced, forced_text, desync = self._force(cur, chain, g, max_tokens - len(out))
+                        if piece:
+                            cur.feed(piece)
+                        forced, forced_text, desync = self._force(cur, chain, g, max_out - len(out))
                     except Exception as exc:  # noqa: BLE001 - a matcher bug costs jump-forward, not the call
                         forced, forced_text, desync = [], b"", f"{type(exc).__name__}: {exc}"
                     out += forced
@@ -482,7 +597,7 @@ class _Llama:
                     if cur is not None and cur.done:
                         stop = "eog"             # the document is complete: the grammar allows only the end
                         break
-                if len(out) >= max_tokens:
+                if n_sampled >= max_tokens or len(out) >= max_out:
                     stop = "token_budget"
                     break
                 if n_past + len(step) >= self.n_ctx:
@@ -503,7 +618,8 @@ class _Llama:
         n_prompt = n_p + (n_e if n_e > 1 else 0)
         return Generation(text.decode("utf-8", "ignore"), out, len(suffix), n_prompt, n_p, len(out), stop, timings,
                           n_sampled=n_sampled, n_forced=n_forced, n_head=len(head) if out else 0, n_steps=n_steps,
-                          jump=jump is not None and g is not None, desync=desync)
+                          jump=bool(jump and constraint is not None), desync=desync,
+                          n_rebuilds=n_rebuilds)
 
     def time_step(self, suffix: Sequence[int], n: int) -> float:
         """Seconds of one ``n``-token decode step after the prefix and ``suffix``."""
@@ -603,23 +719,22 @@ class LlamaEngine:
             return pre, toks[len(pre):]
         return self.submit(job)
 
-    def generate(self, full_text: str, max_tokens: int, grammar: str | None = None,
-                 deadline: float | None = None, jump: Any = None) -> Future:
-        """Future of a ``Generation`` for a full prompt that starts with the prefix
-        (``jump``: a ``jump.Automaton`` of the grammar's language → jump-forward decoding)."""
+    def generate(self, full_text: str, max_tokens: int, constraint: Any = None,
+                 deadline: float | None = None, jump: bool = True) -> Future:
+        """Future of a ``Generation`` for a full prompt that starts with the prefix."""
         def job(m: _Llama) -> Generation:
             toks = m.tokenize(full_text)
             pre = m.prefix_tokens or []
             if not pre or toks[:len(pre)] != pre:
                 raise PrefixMismatch("the full prompt does not start with the cached prefix tokens")
-            return m.generate(toks[len(pre):], max_tokens, grammar, deadline, use_prefix=True, jump=jump)
+            return m.generate(toks[len(pre):], max_tokens, constraint, deadline, use_prefix=True, jump=jump)
         return self.submit(job)
 
-    def generate_tokens(self, suffix: Sequence[int], max_tokens: int, grammar: str | None = None,
-                        deadline: float | None = None, use_prefix: bool = True, jump: Any = None) -> Future:
+    def generate_tokens(self, suffix: Sequence[int], max_tokens: int, constraint: Any = None,
+                        deadline: float | None = None, use_prefix: bool = True, jump: bool = True) -> Future:
         """Future of a ``Generation`` after the current prefix (use_prefix=False: evaluate
         prefix and suffix from an empty context — the cold path)."""
-        return self.submit(lambda m: m.generate(list(suffix), max_tokens, grammar, deadline, use_prefix, jump))
+        return self.submit(lambda m: m.generate(list(suffix), max_tokens, constraint, deadline, use_prefix, jump))
 
     def calibrate(self, suffix: Sequence[int], n_decode: int = 8) -> Future:
         """Future of the calibrated per-token estimates (see :func:`calibrate`)."""

@@ -1,31 +1,23 @@
 """Jump-forward decoding: the text the reply grammar forces next.
 
-The reply grammar (``actions.grammar_from_schema``) is compact JSON with a fixed key order,
-so most of a reply is forced — keys, quotes, punctuation, and the rest of an enum value
-once its first characters single it out (after ``"src_link":"v`` only ``2i"`` can follow).
-:class:`Automaton` is a character-level matcher of the same language, built from the same
-JSON Schema: a small regular-expression tree walked by Brzozowski derivatives (the reply
-language is regular: no recursion, bounded repetitions).  A :class:`Cursor` follows the
-reply as it is written; :meth:`Cursor.forced` is the text every continuation starts with.
+The reply language (``reply.py``) is compact JSON over a per-slot menu of actions, so most
+of a reply is forced — brackets, quotes, keys, and the rest of an action key once its first
+characters single it out (after ``["s1v>`` only ``f1g",`` may follow when one failed link is
+listed).  The language is a small regular-expression tree (no recursion, bounded
+repetitions) walked by Brzozowski derivatives; the GBNF given to llama.cpp is printed from
+the same tree.  A :class:`Cursor` follows the reply as it is written; :meth:`Cursor.forced`
+is the text every continuation starts with.
 
 The engine tokenizes that text, advances the grammar sampler with each of its tokens and
-evaluates them in the same ``llama_decode`` batch as the sampled token (``engine.py``).
-
-Safety: the matcher accepts at least what the grammar accepts (same rules, built the way
-llama.cpp's schema converter builds them), so a character it forces is the only one the
-grammar allows; the engine still checks every injected token against the grammar sampler
-before accepting it (llama.cpp aborts on a token the grammar rejects).
+evaluates them in the same ``llama_decode`` batch as the sampled token (``engine.py``); it
+still checks every injected token against the grammar sampler before accepting it
+(llama.cpp aborts on a token the grammar rejects).
 """
 
 from __future__ import annotations
 
 import codecs
-import json
-from typing import Any, Iterable
-
-
-class Unsupported(ValueError):
-    """A schema construct the matcher does not model (jump-forward is then off)."""
+from typing import Iterable
 
 
 class Desync(ValueError):
@@ -192,72 +184,6 @@ def deriv(e: _Re, ch: str) -> _Re:
     return FAIL
 
 
-# ------------------------------------------------------------------ JSON Schema → expression
-# The primitive rules of llama.cpp's converter (llama_cpp/llama_grammar.py PRIMITIVE_RULES),
-# with the grammar's whitespace rule compact (``space ::= ""``, see actions.grammar_from_schema).
-_DIGIT = Cls("0123456789")
-_HEX = Cls("0123456789abcdefABCDEF")
-_INTEGRAL = alt(Cls("0123456789"), seq(Cls("123456789"), rep(_DIGIT, 0, 15)))   # [0-9] | [1-9] [0-9]{0,15}
-_DECIMAL = seq(_DIGIT, rep(_DIGIT, 0, 15))
-_INTEGER = seq(opt(lit("-")), _INTEGRAL)
-_NUMBER = seq(_INTEGER, opt(seq(lit("."), _DECIMAL)), opt(seq(Cls("eE"), opt(Cls("-+")), _INTEGRAL)))
-_CHAR = alt(Cls('"\\', neg=True), seq(lit("\\"), alt(Cls('"\\/bfnrt'), seq(lit("u"), _HEX, _HEX, _HEX, _HEX))))
-_SUPPORTED_KEYS = {"$schema", "$id", "title", "description", "type", "properties", "required", "additionalProperties",
-                   "items", "minItems", "maxItems", "oneOf", "anyOf", "const", "enum", "minLength", "maxLength"}
-
-
-def _literal(v: Any) -> _Re:
-    return lit(json.dumps(v))          # the converter's _generate_constant_rule
-
-
-def compile_schema(s: dict[str, Any]) -> _Re:
-    """The expression of the compact JSON texts the grammar of schema ``s`` accepts."""
-    extra = set(s) - _SUPPORTED_KEYS
-    if extra:
-        raise Unsupported(f"schema keys {sorted(extra)}")
-    if "const" in s:
-        return _literal(s["const"])
-    if "enum" in s:
-        return alt(*(_literal(v) for v in s["enum"]))
-    for key in ("oneOf", "anyOf"):
-        if key in s:
-            return alt(*(compile_schema(x) for x in s[key]))
-    t = s.get("type")
-    if t == "object":
-        props = list(s.get("properties", {}).items())
-        if set(s.get("required", [])) != {k for k, _ in props}:
-            raise Unsupported("optional object properties")
-        if s.get("additionalProperties") is True or isinstance(s.get("additionalProperties"), dict):
-            raise Unsupported("additionalProperties")
-        parts: list[_Re] = [lit("{")]
-        for i, (k, sub) in enumerate(props):
-            parts += [lit(("," if i else "") + json.dumps(k) + ":"), compile_schema(sub)]
-        return seq(*parts, lit("}"))
-    if t == "array":
-        item = compile_schema(s.get("items", {}))
-        lo, hi = int(s.get("minItems", 0)), s.get("maxItems")
-        hi = None if hi is None else int(hi)
-        if hi == 0:
-            body: _Re = EPS
-        else:
-            body = seq(item, rep(seq(lit(","), item), lo - 1, None if hi is None else hi - 1))
-            if lo == 0:
-                body = opt(body)
-        return seq(lit("["), body, lit("]"))
-    if t == "integer":
-        return _INTEGER
-    if t == "number":
-        return _NUMBER
-    if t == "string":
-        lo, hi = int(s.get("minLength", 0)), s.get("maxLength")
-        return seq(lit('"'), rep(_CHAR, lo, None if hi is None else int(hi)), lit('"'))
-    if t == "boolean":
-        return alt(lit("true"), lit("false"))
-    if t == "null":
-        return lit("null")
-    raise Unsupported(f"schema {json.dumps(s)[:80]}")
-
-
 def forced_text(e: _Re, limit: int = 1 << 16) -> str:
     """The longest text every continuation of ``e`` starts with (empty when the end of the
     document is allowed here: then the model may also stop)."""
@@ -270,16 +196,6 @@ def forced_text(e: _Re, limit: int = 1 << 16) -> str:
         out.append(ch)
         e = deriv(e, ch)
     return "".join(out)
-
-
-class Automaton:
-    """The reply language of one schema (immutable; share it between calls)."""
-
-    def __init__(self, schema: dict[str, Any]) -> None:
-        self.start = compile_schema(schema)
-
-    def cursor(self) -> "Cursor":
-        return Cursor(self.start)
 
 
 class Cursor:
@@ -313,6 +229,14 @@ class Cursor:
 
     def forced(self) -> str:
         return "" if self.pending else forced_text(self.expr)
+
+    def next_after(self, text: str) -> tuple[frozenset[str], bool, bool]:
+        """(characters that may follow ``text``, open, end allowed) — without moving."""
+        e = self.expr
+        for ch in text:
+            e = deriv(e, ch)
+        chars, open_ = first(e)
+        return chars, open_, nullable(e)
 
     @property
     def done(self) -> bool:

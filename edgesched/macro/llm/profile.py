@@ -6,9 +6,10 @@ llama.cpp actually evaluated (``llama_perf_context.n_p_eval``), decode speed, th
 of a whole warm decision, the state size and its restore time.  Medians over repeats.
 
 Prefixes of the requested lengths are the real static prompt (system + few-shot turns),
-extended with further heuristic examples and cut to exactly N tokens; the dynamic part is
-a real P_data turn padded (repeating its data) or cut to the requested length, always
-ending with the assistant header.
+extended with further copies of its few-shot turns and cut to exactly N tokens; the
+dynamic part is a P_data turn (of a synthetic slot) padded (repeating its data) or cut to
+the requested length, always ending with the assistant header; the answer is decoded under
+that slot's reply grammar.
 """
 
 from __future__ import annotations
@@ -18,11 +19,10 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from edgesched.core.config import Config
-from edgesched.macro.actions import grammar_from_schema, reply_schema
 from edgesched.macro.facts import slot_facts
 from edgesched.macro.llm.engine import EngineParams, LlamaEngine
-from edgesched.macro.llm.make_examples import build_examples
 from edgesched.macro.llm.prompt import PromptSet
+from edgesched.macro.llm.reply import Constraint, build_menu
 from edgesched.macro.llm.stage import build_static
 from edgesched.macro.llm.synthetic import synthetic_input
 
@@ -57,8 +57,8 @@ def profile(cfg: Config, model_path: str | None = None, prefix_tokens: Sequence[
         prompts = PromptSet.load(cfg)
         static = build_static(prompts, facts)
         real_static = engine.tokenize(static.text)
-        # long static prompts: the real one plus more generated few-shot examples
-        extra = build_examples(cfg, n=60, seed=cfg.llm.example_seed + 1000, prompts=prompts)
+        # long static prompts: the real one plus further copies of its few-shot turns
+        extra = list(prompts.examples) * 64
         long_static = list(real_static)
         k = 0
         while len(long_static) < max(prefix_tokens) and k < len(extra):
@@ -66,13 +66,14 @@ def profile(cfg: Config, model_path: str | None = None, prefix_tokens: Sequence[
             long_static = engine.tokenize(build_static_with(prompts, facts, extra[:k]).text)
         # the dynamic turn of a real slot
         inp = synthetic_input(cfg.llm.example_seed, cfg, n_vehicles=12, id_base=0)
-        data = prompts.data_text(slot_facts(inp, cfg))
+        slot = slot_facts(inp, cfg)
+        data = prompts.data_text(slot, cfg.channel.p_max_dbm, [1, 0, 2])
         full = engine.tokenize(static.full_text(data))
         assert full[:len(real_static)] == real_static, "static prompt is not a token prefix"
         real_dynamic = full[len(real_static):]
         tail = len(engine.tokenize("<|im_end|>\n<|im_start|>assistant\n")) if "<|im_start|>" in static.text else 1
         pad = engine.tokenize(data)
-        grammar = grammar_from_schema(reply_schema(cfg))
+        grammar = Constraint(build_menu(slot, cfg))
         suffix = _fit(real_dynamic, dynamic_tokens, tail, pad)
         rows = []
         for n in prefix_tokens:

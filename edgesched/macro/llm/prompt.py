@@ -21,10 +21,11 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 from string import Template
-from typing import Any, Sequence
+from typing import Sequence
 
 from edgesched.core.config import Config, resolve_path
-from edgesched.macro.facts import SlotFacts, TaskFact
+from edgesched.core.types import G2A, V2I
+from edgesched.macro.facts import LOW_POWER_DB, SlotFacts, TaskFact
 
 SYSTEM_FILE, EXAMPLES_FILE, DATA_FILE = "system.md", "examples.md", "data.md"
 
@@ -38,37 +39,35 @@ class PromptError(ValueError):
 
 
 # ------------------------------------------------------------------ P_data
-def _num(x: float, nd: int) -> float | int:
-    v = round(float(x), nd)
-    return int(v) if float(v).is_integer() else v
+LETTER = {V2I: "v", G2A: "g"}
 
 
-def _failed_entry(f: TaskFact) -> dict[str, Any]:
-    e: dict[str, Any] = {"vehicle": f.vehicle, "xi": _num(f.late_s, 2)}
+def _failed_row(j: int, f: TaskFact, p_max: float) -> str:
+    parts = [f"f{j}"]
     for lf in f.links:
-        e[lf.name] = [lf.n_cells, _num(lf.power_dbm, 1), _num(lf.t_branch_s, 1)]
-    return e
+        low = f"p{int(round(lf.power_dbm))}" if lf.power_dbm <= p_max - LOW_POWER_DB else ""
+        parts.append(f"{LETTER[lf.link]}+{lf.need}{low}")
+    return " ".join(parts)
 
 
-def _surplus_entry(s: TaskFact) -> dict[str, Any]:
-    e: dict[str, Any] = {"vehicle": s.vehicle, "spare": _num(s.spare_s, 2)}
-    for lf in s.links:
-        e[lf.name] = [lf.n_cells, _num(lf.power_dbm, 1)]
-    return e
+def _surplus_row(i: int, s: TaskFact) -> str:
+    return " ".join([f"s{i}"] + [f"{LETTER[lf.link]}-{lf.give}" for lf in s.links])
 
 
-def _compact(x: Any) -> str:
-    return json.dumps(x, separators=(",", ":"))
+def history_row(gains: Sequence[int]) -> str:
+    """``h`` and the objective gains (% of the slot's objective, rounded; 0 = not kept) of
+    the last called slots' adjustments, oldest first."""
+    return "h " + " ".join(f"{g:+d}" if g else "0" for g in gains) if gains else ""
 
 
-def data_fields(facts: SlotFacts) -> dict[str, str]:
-    return {
-        "slot": str(facts.slot),
-        "n_failed": str(facts.n_failed),
-        "n_surplus": str(facts.n_surplus),
-        "failed": _compact([_failed_entry(f) for f in facts.failed]),
-        "surplus": _compact([_surplus_entry(s) for s in facts.surplus]),
-    }
+def data_fields(facts: SlotFacts, p_max_dbm: float, history: Sequence[int] = ()) -> dict[str, str]:
+    rows = [_failed_row(j, f, p_max_dbm) for j, f in enumerate(facts.failed, 1)]
+    rows += [_surplus_row(i, s) for i, s in enumerate(facts.surplus, 1)]
+    h = history_row(history)
+    if h:
+        rows.append(h)
+    return {"slot": str(facts.slot), "n_failed": str(facts.n_failed), "n_surplus": str(facts.n_surplus),
+            "rows": "\n".join(rows)}
 
 
 # ------------------------------------------------------------------ chat template
@@ -168,8 +167,8 @@ class PromptSet:
         examples = tuple(parse_examples(ex_path.read_text(encoding="utf-8"))) if ex_path.exists() else ()
         return cls(system, examples, _read(d, DATA_FILE))
 
-    def data_text(self, facts: SlotFacts) -> str:
-        return _fill(self.data_template, data_fields(facts), DATA_FILE).strip("\n")
+    def data_text(self, facts: SlotFacts, p_max_dbm: float, history: Sequence[int] = ()) -> str:
+        return _fill(self.data_template, data_fields(facts, p_max_dbm, history), DATA_FILE).strip("\n")
 
     def static_messages(self, extra_examples: Sequence[Example] = ()) -> list[dict[str, str]]:
         msgs = [{"role": "system", "content": self.system}]
@@ -187,8 +186,16 @@ class StaticPrefix:
 
     @classmethod
     def build(cls, prompts: PromptSet, renderer: ChatRenderer, extra_examples: Sequence[Example] = ()) -> "StaticPrefix":
+        """The static text runs up to where the last user turn's content starts, so the
+        chat markup that opens that turn is cached too (only data and the markup that closes
+        it are evaluated per slot)."""
         msgs = prompts.static_messages(extra_examples)
-        return cls(renderer.render(msgs, add_generation_prompt=False), tuple(msgs), renderer)
+        sentinel = "\x00DATA\x00"
+        full = renderer.render([*msgs, {"role": "user", "content": sentinel}], add_generation_prompt=True)
+        cut = full.find(sentinel)
+        head = renderer.render(msgs, add_generation_prompt=False)
+        text = full[:cut] if cut >= 0 and full.startswith(head) else head
+        return cls(text, tuple(msgs), renderer)
 
     @property
     def sha256(self) -> str:

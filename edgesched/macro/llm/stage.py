@@ -1,51 +1,46 @@
 """``--macro llm``: the LLM macro-scheduler of paper §III-B-2 / Algorithm 1 step 3.
 
-Per slot: identify failed and surplus tasks; if nothing failed, do not call the model.
-Otherwise build P_data, restore the cached static prefix P_sys ⊕ P_eg, evaluate only the
-dynamic suffix, decode greedily under the reply grammar within the budget (output tokens;
-in serve also wall-clock) — with jump-forward decoding (``llm.jump_forward``) only the
-values are decoded, the grammar-forced text in between is injected — keep every complete
-action parsed so far, and run them through the deterministic checker.  No model → the heuristic, with a logged warning.
+Per slot: identify failed and surplus tasks (``facts.py``); if nothing failed, or no valid
+action exists, the model is not called.  Otherwise P_data (compact rows: need / give in
+cells, low powers, the historical feedback of the last slots) is appended to the cached
+static prefix P_sys ⊕ P_eg; llama.cpp evaluates only that suffix and decodes greedily
+under the slot's reply grammar (``reply.py``: only valid, not-yet-proposed actions), with
+jump-forward decoding of the grammar-forced text, within the budget (sampled tokens; in
+serve also wall-clock).  Every complete action is kept and goes through the deterministic
+checker; the rationale ℛ_CoT is recorded as written.
+
+A decision is complete (``info["decided"]``) once the model closed its action list; the
+rationale after it may still be cut by the budget.
+
+Labels: ``info["decided_by"]`` is ``llm`` (the model's actions, even when a budget cut the
+reply after them), ``heuristic`` (a fallback — model unavailable, a failed call, or in serve
+no complete action within the wall budget; ``info["fallback_reason"]``) or ``none`` (not
+called).  The summary counts each, and fallbacks by reason.
 """
 
 from __future__ import annotations
 
-import json
 import time
+from collections import deque
 from concurrent.futures import Future
-from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import structlog
 
 from edgesched.core.config import Config
-from edgesched.core.contracts import MacroInput, MacroResult, StageError
-from edgesched.macro.actions import grammar_from_schema, parse_partial, reply_schema
+from edgesched.core.contracts import MacroFeedback, MacroInput, MacroResult, StageError
 from edgesched.macro.checker import check
-from edgesched.macro.facts import slot_facts
+from edgesched.macro.facts import SlotFacts, slot_facts
 from edgesched.macro.heuristic import HeuristicMacro
 from edgesched.macro.llm.cache import default_cache_dir
 from edgesched.macro.llm.engine import EngineError, EngineParams, LlamaEngine, PrefixInfo, _Llama
-from edgesched.macro.llm.jump import Automaton, Unsupported
 from edgesched.macro.llm.prompt import ChatRenderer, PromptError, PromptSet, StaticPrefix
+from edgesched.macro.llm.reply import Constraint, Menu, build_menu, parse
 
 log = structlog.get_logger("edgesched.llm")
 
-
-@lru_cache(maxsize=256)
-def _grammar(schema_json: str) -> str:
-    return grammar_from_schema(json.loads(schema_json))
-
-
-@lru_cache(maxsize=256)
-def _automaton(schema_json: str) -> Automaton | None:
-    """The jump-forward matcher of a reply schema (None: a schema it does not model)."""
-    try:
-        return Automaton(json.loads(schema_json))
-    except Unsupported as exc:
-        log.warning("macro.llm.jump_forward_unsupported", error=str(exc))
-        return None
+DECIDED_BY = ("llm", "heuristic", "none")
 
 
 def build_static(prompts: PromptSet, model_facts: dict[str, Any]) -> StaticPrefix:
@@ -53,16 +48,12 @@ def build_static(prompts: PromptSet, model_facts: dict[str, Any]) -> StaticPrefi
                                                     model_facts.get("eos", "")))
 
 
-def interpret_reply(text: str, stop: str) -> tuple[list[Any], str, str | None]:
-    """(actions to check, rationale, error) of a model reply.  A reply cut by a budget
-    keeps its complete actions; a reply that is not valid JSON (a syntax error, or the
-    model stopped before the document was complete) yields no action and an error."""
-    reply = parse_partial(text)
-    if reply.error is not None:
-        return [], "", reply.error
-    if stop == "eog" and not reply.complete:
-        return [], "", "reply ended before the JSON document was complete"
-    return list(reply.actions), reply.rationale or "", None
+def gain_percent(fb: MacroFeedback) -> int:
+    """The historical-feedback number of one slot: the adjustment's objective gain in % of
+    the slot's objective (0 when it was not kept)."""
+    if not fb.kept or fb.base <= 0:
+        return 0
+    return int(round(100.0 * fb.gain / fb.base))
 
 
 class LlmMacro:
@@ -84,11 +75,14 @@ class LlmMacro:
         self.engine: LlamaEngine | None = None
         self._ready: Future | None = None
         self.model_path: str = ""
-        self._totals: dict[str, Any] = {"slots": 0, "calls": 0, "fallbacks": 0, "fallback_reasons": {}, "invalid_replies": 0, "accepted": 0,
-                                        "rejected": 0, "by_reason": {}, "stops": {}, "generated_tokens": 0,
-                                        "sampled_tokens": 0}
+        self.history: deque[int] = deque(maxlen=max(0, int(cfg.llm.history_slots)))
+        self._called_slot: int | None = None
+        self._totals: dict[str, Any] = {
+            "slots": 0, "calls": 0, "decided_by": {k: 0 for k in DECIDED_BY}, "fallback_reasons": {},
+            "not_called": {}, "invalid_replies": 0, "accepted": 0, "rejected": 0, "by_reason": {}, "stops": {},
+            "generated_tokens": 0, "sampled_tokens": 0, "rationales": 0, "kept": 0, "complete": 0, "decided": 0}
         try:
-            params = EngineParams.from_config(cfg, model_path)
+            params = EngineParams.from_config(cfg, model_path, self.cache_dir)
             self.model_path = params.model_path
             self.engine = LlamaEngine(params, self.cache_dir)
             self._ready = self.engine.submit(self._prepare)
@@ -101,6 +95,8 @@ class LlmMacro:
     def _prepare(self, m: _Llama) -> tuple[StaticPrefix, PrefixInfo]:
         static = build_static(self.prompts, {"chat_template": m.chat_template, "bos": m.bos, "eos": m.eos})
         info = m.prepare_prefix(static.text, None, self.cache_dir)
+        self.model_path = m.p.model_path
+        self.requantize_s = m.requantize_s
         return static, info
 
     def _fall_back(self, reason: str) -> None:
@@ -118,7 +114,7 @@ class LlmMacro:
                 self.static, self.prefix = fut.result()
                 log.info("macro.llm.ready", prefix_tokens=self.prefix.n_tokens, from_disk=self.prefix.from_disk,
                          eval_ms=round(self.prefix.eval_ms, 1), load_ms=round(self.prefix.load_ms, 1),
-                         state_bytes=self.prefix.state_bytes, cache=self.prefix.path)
+                         state_bytes=self.prefix.state_bytes, cache=self.prefix.path, model=self.model_path)
             except Exception as exc:  # noqa: BLE001 - any failure to get ready means: fall back
                 self._fall_back(f"{type(exc).__name__}: {exc}")
         return self.engine is not None and self.static is not None
@@ -128,7 +124,7 @@ class LlmMacro:
         in serve mode also calibrate the per-token times the wall-clock budget relies on."""
         if self.ensure_ready() and self.mode == "serve":
             try:
-                probe = self.engine.tokenize("failed=[] surplus=[] " * 4)
+                probe = self.engine.tokenize("f1 v+4 g+2\nf2 v+9p20\ns1 v-3 g-1\ns2 v-2\nh +1 0 0\n" * 2)
                 est = self.engine.calibrate(probe, n_decode=8).result()
                 log.info("macro.llm.calibrated", **{k: round(v * 1e3, 3) for k, v in est.items()})
             except Exception as exc:  # noqa: BLE001 - calibration is an optimisation, never fatal
@@ -144,26 +140,44 @@ class LlmMacro:
         """Counts over the slots adjusted so far (merged into the run summary)."""
         t = self._totals
         return {"macro_llm": {**t, "by_reason": dict(sorted(t["by_reason"].items())),
-                              "stops": dict(sorted(t["stops"].items()))}}
+                              "stops": dict(sorted(t["stops"].items())),
+                              "fallback_reasons": dict(sorted(t["fallback_reasons"].items())),
+                              "not_called": dict(sorted(t["not_called"].items()))}}
+
+    def observe(self, fb: MacroFeedback) -> None:
+        """Historical feedback: the effect of the adjustment of a slot the model decided."""
+        if self._called_slot is not None and fb.slot == self._called_slot:
+            self.history.append(gain_percent(fb))
+            self._totals["kept"] += int(fb.kept)
+        self._called_slot = None
 
     def _count(self, res: MacroResult) -> MacroResult:
         t = self._totals
         t["slots"] += 1
         info = res.info
-        if info.get("fallback"):
-            t["fallbacks"] += 1
+        by = info.get("decided_by", "none")
+        t["decided_by"][by] = t["decided_by"].get(by, 0) + 1
+        if by == "heuristic":
             reason = str(info.get("fallback_reason", "")).split(":")[0] or "unknown"
             t["fallback_reasons"][reason] = t["fallback_reasons"].get(reason, 0) + 1
-        if info.get("called") and "stop" in info:
+        if by == "none":
+            why = str(info.get("not_called", "no_failed_task"))
+            t["not_called"][why] = t["not_called"].get(why, 0) + 1
+        if "stop" in info:
             t["calls"] += 1
             t["invalid_replies"] += int(info.get("invalid_reply", 0))
             t["stops"][info["stop"]] = t["stops"].get(info["stop"], 0) + 1
             t["generated_tokens"] += int(info.get("generated_tokens", 0))
             t["sampled_tokens"] += int(info.get("sampled_tokens", 0))
+            t["rationales"] += int(bool(res.rationale) and by == "llm")
+            t["complete"] += int(bool(info.get("complete")) and by == "llm")   # the model's own whole reply
+            t["decided"] += int(bool(info.get("decided")) and by == "llm")     # its action list closed
         t["accepted"] += len(res.actions)
         t["rejected"] += len(res.rejected)
         for k, v in info.get("by_reason", {}).items():
             t["by_reason"][k] = t["by_reason"].get(k, 0) + v
+        if by == "llm":
+            self._called_slot = int(info.get("slot", -1))
         return res
 
     def close(self) -> None:
@@ -172,61 +186,65 @@ class LlmMacro:
             self.engine = None
 
     # -------------------------------------------------------------- the stage
-    def _fallback_result(self, inp: MacroInput, reason: str) -> MacroResult:
+    def _fallback_result(self, inp: MacroInput, reason: str, extra: dict[str, Any] | None = None,
+                         timings: dict[str, float] | None = None) -> MacroResult:
         res = self.heuristic.adjust(inp)
-        return MacroResult(res.alloc, res.actions, res.rejected, res.rationale,
-                           {**res.info, "fallback": "heuristic", "fallback_reason": reason}, res.timings_ms)
+        info = {**(extra or {}), **res.info, "slot": int(inp.slot), "decided_by": "heuristic", "fallback_reason": reason}
+        return MacroResult(res.alloc, res.actions, res.rejected, res.rationale, info, {**(timings or {}), **res.timings_ms})
 
     def adjust(self, inp: MacroInput) -> MacroResult:
         return self._count(self._adjust(inp))
+
+    def prompt_parts(self, facts: SlotFacts) -> tuple[str, Menu]:
+        """(P_data, menu) of a slot."""
+        data = self.prompts.data_text(facts, self.cfg.channel.p_max_dbm, list(self.history))
+        return data, build_menu(facts, self.cfg)
 
     def _adjust(self, inp: MacroInput) -> MacroResult:
         t0 = time.perf_counter()
         deadline = time.monotonic() + self.cfg.llm.wall_budget_ms / 1e3 if self.mode == "serve" else None
         facts = slot_facts(inp, self.cfg)
-        base = {"failed": facts.n_failed, "surplus": facts.n_surplus}
+        base: dict[str, Any] = {"slot": int(inp.slot), "failed": facts.n_failed, "surplus": facts.n_surplus}
         if not facts.failed:
-            return MacroResult(alloc=inp.alloc, info={"called": False, **base},
+            return MacroResult(alloc=inp.alloc, info={"called": False, "decided_by": "none", "not_called": "no_failed_task", **base},
+                               timings_ms={"total": (time.perf_counter() - t0) * 1e3})
+        data, menu = self.prompt_parts(facts)
+        if not menu.keys:
+            return MacroResult(alloc=inp.alloc, info={"called": False, "decided_by": "none", "not_called": "no_valid_action", **base},
                                timings_ms={"total": (time.perf_counter() - t0) * 1e3})
         if not self.ensure_ready():
-            return self._fallback_result(inp, self.fallback_reason or "model unavailable")
+            return self._fallback_result(inp, f"model_unavailable: {self.fallback_reason or ''}", {"called": True, **base})
         assert self.engine is not None and self.static is not None
-        data = self.prompts.data_text(facts)
-        schema = (reply_schema(self.cfg, [s.vehicle for s in facts.surplus], [f.vehicle for f in facts.failed])
-                  if self.cfg.llm.narrow_grammar else reply_schema(self.cfg))
         try:
             full = self.static.full_text(data)
-            sj = json.dumps(schema)
-            gen = self.engine.generate(full, int(self.cfg.llm.token_budget), _grammar(sj), deadline,
-                                       jump=_automaton(sj) if self.cfg.llm.jump_forward else None).result()
+            gen = self.engine.generate(full, int(self.cfg.llm.token_budget), Constraint(menu), deadline,
+                                       jump=bool(self.cfg.llm.jump_forward)).result()
         except Exception as exc:  # noqa: BLE001 - never an exception out of adjust
             log.warning("macro.llm.call_failed", slot=inp.slot, error=f"{type(exc).__name__}: {exc}")
-            return self._fallback_result(inp, f"{type(exc).__name__}: {exc}")
-        actions, rationale, error = interpret_reply(gen.text, gen.stop)
-        if error is not None:
-            log.warning("macro.llm.invalid_reply", slot=inp.slot, error=error, reply=gen.text[:200])
-        res = check(actions, inp, self.cfg)
+            return self._fallback_result(inp, f"call_failed: {type(exc).__name__}: {exc}", {"called": True, **base})
+        reply = parse(gen.text, menu)
+        if reply.error is not None:
+            log.warning("macro.llm.invalid_reply", slot=inp.slot, error=reply.error, reply=gen.text[:200])
+        res = check(reply.actions, inp, self.cfg)
         info = {"called": True, **base, "prompt_tokens": gen.n_suffix, "prompt_evaluated": gen.n_prompt_evaluated,
                 "generated_tokens": gen.n_generated, "sampled_tokens": gen.n_sampled, "forced_tokens": gen.n_forced,
-                "head_tokens": gen.n_head, "decode_steps": gen.n_steps, "jump_forward": gen.jump,
-                "stop": gen.stop, "invalid_reply": int(error is not None), "actions_parsed": len(actions),
-                "accepted": len(res.accepted), "rejected": len(res.rejected), "by_reason": res.by_reason}
+                "head_tokens": gen.n_head, "decode_steps": gen.n_steps, "grammar_rebuilds": gen.n_rebuilds,
+                "jump_forward": gen.jump, "stop": gen.stop, "complete": reply.complete, "decided": reply.decided,
+                "invalid_reply": int(reply.error is not None), "actions_parsed": len(reply.actions),
+                "accepted": len(res.accepted), "rejected": len(res.rejected), "by_reason": res.by_reason,
+                "menu_actions": len(menu.keys), "reply": gen.text}
         if gen.desync:
             info["jump_desync"] = gen.desync
         timings = {k: float(v) for k, v in gen.timings_ms.items()}
-        if self.mode == "serve" and gen.stop == "wall_budget" and not actions and self.cfg.llm.serve_fallback:
-            fb = self._fallback_result(inp, "wall_budget: no complete action")
-            log.info("macro.llm.wall_budget_fallback", slot=inp.slot, prompt_tokens=gen.n_suffix,
-                     heuristic_actions=len(fb.actions))
-            timings.update(fb.timings_ms)
-            timings["macro_total"] = (time.perf_counter() - t0) * 1e3
-            info.update({k: v for k, v in fb.info.items() if k not in ("called",)},
-                        accepted=len(fb.actions), rejected=len(fb.rejected), by_reason=dict(fb.info.get("by_reason", {})))
-            return MacroResult(alloc=fb.alloc, actions=fb.actions, rejected=fb.rejected, rationale=fb.rationale,
-                               info=info, timings_ms=timings)
+        if self.mode == "serve" and gen.stop == "wall_budget" and not reply.actions and self.cfg.llm.serve_fallback:
+            log.info("macro.llm.wall_budget_fallback", slot=inp.slot, prompt_tokens=gen.n_suffix)
+            fb = self._fallback_result(inp, "wall_budget: no complete action", info, timings)
+            fb.timings_ms["macro_total"] = (time.perf_counter() - t0) * 1e3
+            return fb
+        info["decided_by"] = "llm"
         timings["macro_total"] = (time.perf_counter() - t0) * 1e3
-        log.info("macro.llm", slot=inp.slot, rationale=rationale, accepted=len(res.accepted),
+        log.info("macro.llm", slot=inp.slot, rationale=reply.rationale, accepted=len(res.accepted),
                  rejected=len(res.rejected), by_reason=res.by_reason, stop=gen.stop,
                  prompt_tokens=gen.n_suffix, generated_tokens=gen.n_generated, sampled_tokens=gen.n_sampled)
-        return MacroResult(alloc=res.alloc, actions=res.accepted, rejected=res.rejected, rationale=rationale,
+        return MacroResult(alloc=res.alloc, actions=res.accepted, rejected=res.rejected, rationale=reply.rationale,
                            info=info, timings_ms=timings)

@@ -15,9 +15,10 @@ from edgesched.model.channels import link_rates
 
 
 def synthetic_input(seed: int, cfg: Config | None = None, n_vehicles: int = 8, n_uavs: int = 2,
-                    n_rb: int = 24, slot: int = 0, id_base: int = 0) -> MacroInput:
+                    n_rb: int | None = None, slot: int = 0, id_base: int = 0) -> MacroInput:
     """A random slot with a few late tasks, a few early ones and uneven RB holdings."""
     cfg = cfg or Config()
+    n_rb = int(cfg.channel.n_rb if n_rb is None else n_rb)
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x51A7]))
     m = n_vehicles
     ids = id_base + np.sort(rng.choice(9 * m, size=m, replace=False)).astype(np.int64)

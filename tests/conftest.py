@@ -1,0 +1,10 @@
+"""Shared fixtures."""
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def llm_cache_dir(tmp_path_factory):
+    """One LLM cache directory for the session: the re-quantised model is made once in it
+    (llm.requantize), prefix KV caches accumulate beside it."""
+    return tmp_path_factory.mktemp("llm-cache")
