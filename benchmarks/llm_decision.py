@@ -1,15 +1,21 @@
-"""Latency of one LLM macro decision on a trace's failing slots, per decoding variant.
+"""Latency of the LLM macro decision (restore + prompt evaluation + decoding) on a trace's
+failing slots, and the speed of llama.cpp against this CPU's FLOP bound.
 
-    python benchmarks/llm_decision.py [--trace traces/dense.mcap] [--slots 10]
-        [--variants "jump_forward=true;jump_forward=false;jump_forward=true,max_listed=3"]
-        [--trajectory socp --resources static] [--json benchmarks/results/llm_decision.json]
+    python benchmarks/llm_decision.py [--trace traces/dense.mcap] [--slots N]
+        [--variants "|n_threads=1|requantize=\"\",use_extra_bufts=false"]
+        [--json benchmarks/results/llm_decision.json] [--plot benchmarks/results/llm_decision.png]
 
-The trace is replayed once with no macro-adjustment, recording the macro stage's inputs of
-the slots with failed tasks; then every variant (``[llm]`` overrides) decides each of those
-same inputs, round-robin (slot by slot, variant by variant) so that a change of machine load
-hits all variants alike.  Replay mode: token budget only, no wall-clock budget.  Reports
-medians of the stage's timings (``macro_total``, ``prompt_eval``, ``decode``), token counts
-and checker results; the load average is recorded with the results.
+1. **In the pipeline** — the trace is replayed with every default (SOCP, DDPG, LP, LLM), so
+   each decision is made between the other stages of its slot, as in ``replay`` and
+   ``serve``; the decisions' latencies are the headline figures (p50, p99).
+2. **Variants on the same inputs** — the macro-stage inputs of those slots (recorded in a
+   replay without adjustment) are decided by each variant (``[llm]`` overrides; the
+   default first), round-robin slot by slot so that load changes hit all alike.
+3. **FLOP bound** — the measured float32 GEMM peak here (torch, the engine's thread
+   count) over 2 × parameters per token gives the tokens/s a compute-bound evaluation
+   could reach; measured prompt-evaluation and decoding speeds are stated as ratios of it.
+
+Replay mode: token budget only, no wall-clock budget.  The load average is recorded.
 """
 
 from __future__ import annotations
@@ -20,20 +26,19 @@ import json
 import os
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
-from edgesched import pipeline as stages
+import numpy as np
+
 from edgesched.apps.replay import run_replay
 from edgesched.core.config import Config, load
 from edgesched.core.contracts import StageChoice
 from edgesched.macro.facts import slot_facts
-from edgesched.macro.llm.make_examples import HEADER, build_examples
-from edgesched.macro.llm.prompt import DATA_FILE, EXAMPLES_FILE, SYSTEM_FILE, PromptSet, format_examples, prompt_dir
+from edgesched.macro.llm.engine import EngineParams, _Llama
 from edgesched.macro.llm.stage import LlmMacro
-from edgesched.pipeline import Pipeline
+from edgesched.pipeline import Pipeline, build_stage
 
 
 class Recorder:
@@ -42,13 +47,32 @@ class Recorder:
 
     def __init__(self, cfg: Config) -> None:
         self.cfg = cfg
-        self.inner = stages.build_stage("macro", "none", cfg)
+        self.inner = build_stage("macro", "none", cfg)
         self.inputs: list[Any] = []
 
     def adjust(self, inp):
         if slot_facts(inp, self.cfg).failed:
             self.inputs.append(inp)
         return self.inner.adjust(inp)
+
+
+class Timed:
+    """The default LLM stage, keeping each called slot's timings and info."""
+
+    def __init__(self, inner: LlmMacro) -> None:
+        self.inner, self.name, self.calls = inner, inner.name, []
+
+    def adjust(self, inp):
+        r = self.inner.adjust(inp)
+        if "stop" in r.info:
+            self.calls.append({"slot": int(inp.slot), "timings_ms": dict(r.timings_ms), "info": dict(r.info)})
+        return r
+
+    def observe(self, fb):
+        self.inner.observe(fb)
+
+    def summary(self):
+        return self.inner.summary()
 
 
 def parse_variant(text: str) -> dict[str, Any]:
@@ -59,99 +83,175 @@ def parse_variant(text: str) -> dict[str, Any]:
     return out
 
 
-def variant_cfg(cfg: Config, over: dict[str, Any], tmp: Path) -> Config:
-    """``cfg`` with the ``[llm]`` overrides; its prompts (few-shot examples regenerated for
-    it) in a directory of its own."""
-    v = dataclasses.replace(cfg, llm=dataclasses.replace(cfg.llm, **over))
-    d = tmp / ("prompts-" + "-".join(f"{k}{json.dumps(x)}" for k, x in sorted(over.items())).replace('"', ""))
-    d.mkdir(parents=True, exist_ok=True)
-    src = prompt_dir(cfg)
-    for name in (SYSTEM_FILE, DATA_FILE):
-        (d / name).write_text((src / name).read_text(encoding="utf-8"), encoding="utf-8")
-    v = dataclasses.replace(v, llm=dataclasses.replace(v.llm, prompt_dir=str(d)))
-    ps = PromptSet.load(v)            # no examples file yet: system and data templates only
-    (d / EXAMPLES_FILE).write_text(format_examples(build_examples(v, v.llm.n_examples, v.llm.example_seed, prompts=ps),
-                                                   HEADER), encoding="utf-8")
-    return v
-
-
 def _med(xs: list[float]) -> float:
-    return float(statistics.median(xs)) if xs else 0.0
+    return float(statistics.median(xs)) if xs else float("nan")
+
+
+def _p99(xs: list[float]) -> float:
+    return float(np.percentile(xs, 99)) if xs else float("nan")
+
+
+def decision_ms(t: dict[str, float]) -> float:
+    """restore + prompt evaluation + decoding (the engine's whole call)."""
+    return float(t.get("total", t.get("restore", 0) + t.get("prompt_eval", 0) + t.get("decode", 0)))
+
+
+def gemm_peak_gflops(threads: int, n: int = 1024, reps: int = 8) -> float:
+    import torch
+
+    torch.set_num_threads(threads)
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    for _ in range(2):
+        a @ b
+    ts = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        a @ b
+        ts.append(time.perf_counter() - t0)
+    return 2 * n ** 3 / min(ts) / 1e9
+
+
+def model_params(cfg: Config) -> tuple[int, str]:
+    m = _Llama(EngineParams.from_config(cfg))
+    try:
+        return int(m.L.llama_model_n_params(m.model)), m.p.model_path
+    finally:
+        m.close()
+
+
+def row(name: str, calls: list[dict[str, Any]], bound_tok_s: float) -> dict[str, Any]:
+    t = [c["timings_ms"] for c in calls]
+    info = [c["info"] for c in calls]
+    dec = [decision_ms(x) for x in t]
+    pe_rate = [i["prompt_evaluated"] / (x["prompt_eval"] / 1e3) for i, x in zip(info, t) if x.get("prompt_eval", 0) > 0]
+    de_rate = [(i["generated_tokens"] - i["head_tokens"]) / (x["decode"] / 1e3) for i, x in zip(info, t)
+               if x.get("decode", 0) > 0 and i["generated_tokens"] > i["head_tokens"]]
+    stops: dict[str, int] = {}
+    for i in info:
+        stops[i["stop"]] = stops.get(i["stop"], 0) + 1
+    r = {"variant": name, "n": len(calls), "decision_ms_p50": _med(dec), "decision_ms_p99": _p99(dec),
+         "decision_ms_max": max(dec) if dec else float("nan"),
+         "restore_ms_p50": _med([x.get("restore", 0) for x in t]), "prompt_eval_ms_p50": _med([x["prompt_eval"] for x in t]),
+         "decode_ms_p50": _med([x["decode"] for x in t]),
+         "prompt_tokens_p50": _med([i["prompt_tokens"] for i in info]),
+         "prompt_tokens_max": max((i["prompt_tokens"] for i in info), default=0),
+         "sampled_tokens_p50": _med([i["sampled_tokens"] for i in info]),
+         "sampled_tokens_max": max((i["sampled_tokens"] for i in info), default=0),
+         "forced_tokens_p50": _med([i["forced_tokens"] for i in info]),
+         "prompt_tok_s": _med(pe_rate), "decode_tok_s": _med(de_rate),
+         "decided": sum(int(bool(i.get("decided"))) for i in info),
+         "accepted": sum(i["accepted"] for i in info), "rejected": sum(i["rejected"] for i in info),
+         "invalid_replies": sum(i["invalid_reply"] for i in info), "stops": stops}
+    r["prompt_vs_flop_bound"] = r["prompt_tok_s"] / bound_tok_s
+    r["decode_vs_flop_bound"] = r["decode_tok_s"] / bound_tok_s
+    return r
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trace", default="traces/dense.mcap")
-    ap.add_argument("--slots", type=int, default=10)
-    ap.add_argument("--variants", default="jump_forward=true;jump_forward=false")
-    ap.add_argument("--trajectory", default="socp")
-    ap.add_argument("--resources", default="static")
+    ap.add_argument("--slots", type=int, default=None)
+    ap.add_argument("--variants", default='|n_threads=1|requantize="",use_extra_bufts=false',
+                    help="'|'-separated [llm] overrides; the empty one is the default")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", default="benchmarks/results/llm_decision.json")
+    ap.add_argument("--plot", default="benchmarks/results/llm_decision.png")
     args = ap.parse_args()
     cfg = load(None)
     load0 = os.getloadavg()
+    n_params, model_file = model_params(cfg)
+    peak = {th: gemm_peak_gflops(th) for th in sorted({1, int(cfg.llm.n_threads)})}
+    bound = peak[int(cfg.llm.n_threads)] * 1e9 / (2 * n_params)
+    print(f"model {Path(model_file).name}: {n_params / 1e6:.1f} M parameters; GEMM peak "
+          + ", ".join(f"{v:.0f} GFLOP/s ({k} thr)" for k, v in peak.items())
+          + f" → FLOP bound {bound:.0f} tokens/s at {cfg.llm.n_threads} threads", file=sys.stderr)
+
+    # 1. in the pipeline, every default
+    choice = StageChoice("socp", "ddpg", "lp", "llm")
+    timed = Timed(LlmMacro(cfg, mode="replay"))
+    pipe = Pipeline(cfg, choice, seed=args.seed, built={"macro": timed})
+    t0 = time.perf_counter()
+    summary = run_replay(args.trace, cfg, choice, seed=args.seed, slots=args.slots, pipeline=pipe)
+    replay_s = time.perf_counter() - t0
+    timed.inner.close()
+    rows = [row("in pipeline (defaults)", timed.calls, bound)]
+    print(f"in pipeline: {len(timed.calls)} decisions in {summary['slots']} slots, replay {replay_s:.1f} s", file=sys.stderr)
+
+    # 2. variants on recorded inputs
     rec = Recorder(cfg)
-    choice = StageChoice(trajectory=args.trajectory, resources=args.resources, macro="none")
-    pipe = Pipeline(cfg, choice, seed=args.seed, built={"macro": rec})
-    run_replay(args.trace, cfg, choice, seed=args.seed, slots=args.slots, pipeline=pipe)
-    print(f"{len(rec.inputs)} of {args.slots} slots have failed tasks", file=sys.stderr)
-    variants = [parse_variant(v) for v in args.variants.split(";")]
-    with tempfile.TemporaryDirectory() as tmp:
-        macros = []
-        for over in variants:
-            m = LlmMacro(variant_cfg(cfg, over, Path(tmp)), mode="replay")
-            if not m.ensure_ready():
-                raise SystemExit(f"model not ready: {m.fallback_reason}")
-            m.adjust(rec.inputs[0])                      # warm-up call, not counted
-            macros.append(m)
-        results: list[list[dict[str, Any]]] = [[] for _ in variants]
-        for k, inp in enumerate(rec.inputs):
-            for i, m in enumerate(macros):
-                t0 = time.perf_counter()
-                r = m.adjust(inp)
-                results[i].append({"slot": int(inp.slot), "wall_ms": (time.perf_counter() - t0) * 1e3,
-                                   "timings_ms": r.timings_ms, "info": r.info, "actions": r.actions})
-            print(f"slot {inp.slot}: " + "  ".join(f"{results[i][-1]['wall_ms']:.0f}" for i in range(len(macros))) + " ms",
-                  file=sys.stderr)
-        for m in macros:
-            m.close()
-    rows = []
-    for over, res in zip(variants, results):
-        info = [r["info"] for r in res]
-        t = [r["timings_ms"] for r in res]
-        stops: dict[str, int] = {}
-        for i in info:
-            stops[i["stop"]] = stops.get(i["stop"], 0) + 1
-        rows.append({
-            "variant": over, "n": len(res),
-            "macro_ms_p50": _med([x["macro_total"] for x in t]), "macro_ms_mean": statistics.fmean(x["macro_total"] for x in t),
-            "prompt_eval_ms_p50": _med([x["prompt_eval"] for x in t]), "decode_ms_p50": _med([x["decode"] for x in t]),
-            "prompt_tokens_p50": _med([i["prompt_tokens"] for i in info]),
-            "generated_tokens_p50": _med([i["generated_tokens"] for i in info]),
-            "sampled_tokens_p50": _med([i["sampled_tokens"] for i in info]),
-            "decode_steps_p50": _med([i["decode_steps"] for i in info]),
-            "accepted": sum(i["accepted"] for i in info), "rejected": sum(i["rejected"] for i in info),
-            "invalid_replies": sum(i["invalid_reply"] for i in info), "stops": stops,
-        })
+    rchoice = StageChoice("socp", "ddpg", "lp", "none")
+    run_replay(args.trace, cfg, rchoice, seed=args.seed, slots=args.slots,
+               pipeline=Pipeline(cfg, rchoice, seed=args.seed, built={"macro": rec}))
+    variants = [parse_variant(v) for v in args.variants.split("|")]
+    macros = []
+    for over in variants:
+        v = dataclasses.replace(cfg, llm=dataclasses.replace(cfg.llm, **over))
+        m = LlmMacro(v, mode="replay")
+        if not m.ensure_ready():
+            raise SystemExit(f"model not ready for {over}: {m.fallback_reason}")
+        m.adjust(rec.inputs[0])                      # warm-up call, not counted
+        macros.append(m)
+    calls: list[list[dict[str, Any]]] = [[] for _ in variants]
+    for inp in rec.inputs:
+        for i, m in enumerate(macros):
+            m.history.clear()                        # the same prompt for every variant
+            r = m.adjust(inp)
+            if "stop" in r.info:
+                calls[i].append({"slot": int(inp.slot), "timings_ms": dict(r.timings_ms), "info": dict(r.info)})
+        print(f"slot {inp.slot}: " + "  ".join(f"{decision_ms(c[-1]['timings_ms']):.0f}" if c else "-" for c in calls) + " ms",
+              file=sys.stderr)
+    for m in macros:
+        m.close()
+    for over, cs in zip(variants, calls):
+        rows.append(row(",".join(f"{k}={json.dumps(v)}" for k, v in over.items()) or "defaults (same inputs)", cs, bound))
     load1 = os.getloadavg()
-    hdr = (f"{'variant':<40} {'n':>3} {'macro p50':>10} {'prompt p50':>10} {'decode p50':>10} {'prompt tok':>10} "
-           f"{'gen tok':>8} {'sampled':>8} {'steps':>6} {'acc/rej':>8} {'invalid':>7}")
+
+    hdr = (f"{'variant':<42} {'n':>3} {'p50 ms':>7} {'p99 ms':>7} {'restore':>7} {'prompt':>7} {'decode':>7} "
+           f"{'dyn tok':>7} {'max':>4} {'sampled':>7} {'max':>4} {'pe tok/s':>8} {'× bound':>7} {'dec tok/s':>9} {'decided':>7}")
     print(hdr)
     for r in rows:
-        name = ",".join(f"{k}={json.dumps(v)}" for k, v in r["variant"].items()) or "(defaults)"
-        print(f"{name:<40} {r['n']:>3} {r['macro_ms_p50']:>10.0f} {r['prompt_eval_ms_p50']:>10.0f} {r['decode_ms_p50']:>10.0f} "
-              f"{r['prompt_tokens_p50']:>10.0f} {r['generated_tokens_p50']:>8.0f} {r['sampled_tokens_p50']:>8.0f} "
-              f"{r['decode_steps_p50']:>6.0f} {r['accepted']:>3}/{r['rejected']:<4} {r['invalid_replies']:>7}")
-    print(f"load average (1/5/15 min): before {load0[0]:.2f}/{load0[1]:.2f}/{load0[2]:.2f}, "
-          f"after {load1[0]:.2f}/{load1[1]:.2f}/{load1[2]:.2f}")
+        print(f"{r['variant']:<42} {r['n']:>3} {r['decision_ms_p50']:>7.0f} {r['decision_ms_p99']:>7.0f} "
+              f"{r['restore_ms_p50']:>7.1f} {r['prompt_eval_ms_p50']:>7.0f} {r['decode_ms_p50']:>7.0f} "
+              f"{r['prompt_tokens_p50']:>7.0f} {r['prompt_tokens_max']:>4} {r['sampled_tokens_p50']:>7.0f} "
+              f"{r['sampled_tokens_max']:>4} {r['prompt_tok_s']:>8.0f} {r['prompt_vs_flop_bound']:>7.2f} "
+              f"{r['decode_tok_s']:>9.0f} {r['decided']:>3}/{r['n']:<3}")
+    print(f"FLOP bound {bound:.0f} tok/s ({n_params / 1e6:.1f} M params, GEMM {peak[int(cfg.llm.n_threads)]:.0f} GFLOP/s); "
+          f"replay of {args.trace} with every default: {replay_s:.1f} s; load average before "
+          f"{load0[0]:.2f}/{load0[1]:.2f}/{load0[2]:.2f}, after {load1[0]:.2f}/{load1[1]:.2f}/{load1[2]:.2f}")
+    out = {"trace": args.trace, "slots": summary["slots"], "seed": args.seed, "n_threads": cfg.llm.n_threads,
+           "model": model_file, "n_params": n_params, "gemm_peak_gflops": peak, "flop_bound_tok_s": bound,
+           "replay_s": replay_s, "loadavg_before": load0, "loadavg_after": load1, "rows": rows,
+           "in_pipeline": timed.calls, "variants": calls}
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps({"trace": args.trace, "slots": args.slots, "trajectory": args.trajectory,
-                                           "resources": args.resources, "seed": args.seed, "n_threads": cfg.llm.n_threads,
-                                           "loadavg_before": load0, "loadavg_after": load1, "rows": rows,
-                                           "per_slot": results}, indent=1, default=float) + "\n")
-    print(f"wrote {args.json}")
+    Path(args.json).write_text(json.dumps(out, indent=1, default=float) + "\n")
+    plot(rows, [timed.calls] + calls, args.plot)
+    print(f"wrote {args.json}, {args.plot}")
     return 0
+
+
+def plot(rows: list[dict[str, Any]], calls: list[list[dict[str, Any]]], path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for r, cs in zip(rows, calls):
+        xs = np.sort([decision_ms(c["timings_ms"]) for c in cs])
+        if len(xs):
+            ax.step(xs, np.arange(1, len(xs) + 1) / len(xs), where="post", label=f"{r['variant']} (p50 {r['decision_ms_p50']:.0f} ms)")
+    for x, lab in ((400, "p50 target"), (700, "p99 target")):
+        ax.axvline(x, ls="--", c="grey", lw=0.8)
+        ax.text(x, 0.02, lab, rotation=90, va="bottom", ha="right", fontsize=8, color="grey")
+    ax.set_xlabel("decision latency, ms (restore + prompt + decode)")
+    ax.set_ylabel("fraction of decisions")
+    ax.set_title("LLM macro decisions on the trace's failing slots")
+    ax.legend(fontsize=7, loc="lower right")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 if __name__ == "__main__":

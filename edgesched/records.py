@@ -92,7 +92,7 @@ def metrics(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Link
         "served_mb": float(inp.tasks.size_mb[out.success].sum()),
         "failed_tasks": int((out.dropped & out.active).sum()) if out.dropped is not None else 0,
         "success_rate": float(out.success.sum() / n_act) if n_act else 1.0,
-        "mean_delay_s": float(out.t_total[act].mean()) if n_act else 0.0,
+        "mean_delay_s": float(_delay_for_mean(out, inp.tasks.deadline_s, cfg)[act].mean()) if n_act else 0.0,
         "normalized_delay": float(out.normalized_delay),
         "objective": float(out.objective),
         "objective_without_macro": float(objective_without_macro),
@@ -110,6 +110,13 @@ def metrics(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Link
                     "by_reason": _count_reasons(macro.rejected)},
         "latency_ms": lat,
     }
+
+
+def _delay_for_mean(out: Outcome, deadline_s: np.ndarray, cfg: Config) -> np.ndarray:
+    """T_m as the objective counts it: a failed task (a part dropped or unsendable) is one
+    slot late, T_max + Δt (``model.queues.simulate``), never infinite."""
+    dropped = out.dropped if out.dropped is not None else ~np.isfinite(out.t_total)
+    return np.where(dropped | ~np.isfinite(out.t_total), np.asarray(deadline_s, float) + cfg.fleet.slot_s, out.t_total)
 
 
 def _count_reasons(rejected: list[dict]) -> dict[str, int]:

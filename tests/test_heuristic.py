@@ -47,7 +47,7 @@ def test_heuristic_moves_rbs_to_the_late_link_and_is_deterministic():
     else:
         pytest.fail("no synthetic slot with a transfer")
     assert r1.info["called"] and r1.info["accepted"] == len(r1.actions) and r1.info["rejected"] == 0
-    before, after = inp.alloc.counts(12), r1.alloc.counts(12)
+    before, after = inp.alloc.counts(), r1.alloc.counts()
     idx = {int(v): m for m, v in enumerate(inp.vehicle_ids)}
     for a in r1.actions:
         if a["type"] == "transfer_rb":

@@ -363,3 +363,19 @@ def test_profile_llm_command_writes_rows_with_the_interface_keys(tmp_path, llm_c
     assert (tmp_path / "p.png").stat().st_size > 0
     bad = CliRunner().invoke(main, ["profile-llm", "--prefix-tokens", "a,b"])
     assert bad.exit_code != 0 and "comma-separated" in bad.output
+
+
+def test_decisions_do_not_depend_on_the_thread_count(macro, llm_cache_dir, monkeypatch):
+    """Eval worker pools give each llama.cpp fewer threads (EDGESCHED_LLM_THREADS); the
+    replies, token for token, are those of the configured thread count."""
+    from edgesched.macro.llm.engine import LLM_THREADS_ENV
+
+    monkeypatch.setenv(LLM_THREADS_ENV, "1")
+    one = LlmMacro(CFG, mode="replay", cache_dir=str(llm_cache_dir))
+    try:
+        assert one.ensure_ready() and one.engine.params.n_threads == 1 != macro.engine.params.n_threads
+        for seed in (4, 6):
+            inp = failing_input(seed=seed)
+            assert call(one, inp).tokens == call(macro, inp).tokens
+    finally:
+        one.close()

@@ -27,6 +27,7 @@ import concurrent.futures as cf
 import dataclasses
 import json
 import multiprocessing as mp
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,6 +54,7 @@ from edgesched.eval.results import (
 )
 from edgesched.io.generate import generate_trace
 from edgesched.io.trace import iter_slots
+from edgesched.macro.llm.engine import LLM_THREADS_ENV
 from edgesched.pipeline import Pipeline
 
 
@@ -316,6 +318,10 @@ def run_eval(cfg: Config, methods: dict[str, StageChoice], loads: Sequence[float
             if on_done:
                 on_done(r["key"], r["wall_s"])
     else:
+        # each worker's llama.cpp gets its share of the cores: spinning threads on an
+        # oversubscribed CPU slow every one of them down many times (decisions do not
+        # depend on the thread count: tests/test_llm_model.py)
+        os.environ[LLM_THREADS_ENV] = str(max(1, (os.cpu_count() or 2) // jobs))
         with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"), initializer=configure_logs,
                                     initargs=(log_level,)) as pool:
             futs = [pool.submit(_work, tasks[i]) for i in order]
