@@ -27,8 +27,19 @@ def _default_methods() -> str:
 @click.option("-o", "--output", "out_dir", required=True, type=click.Path(file_okay=False),
               help="Output directory: results.csv, per_slot.csv, summary.json, figures (PNG).")
 @click.option("--slots", type=click.IntRange(min=1), default=100, show_default=True, help="Slots per trace.")
-@click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Worker processes for the method × load × seed cells (results identical to --jobs 1).")
+@click.option("--vehicles", "vehicles", default=None, metavar="N[,N...]",
+              help="Fleet dimension: vehicles per trace, e.g. 50,100  [default: fleet.n_vehicles].")
+@click.option("--uavs", "uavs", default=None, metavar="N[,N...]",
+              help="Fleet dimension: UAVs per trace, e.g. 5,10  [default: fleet.n_uavs].")
+@click.option("--jobs", type=click.IntRange(min=1), default=None,
+              help="local: worker processes for the cells [default: 1]; ray without --address: CPUs of the "
+                   "in-process Ray [default: ray.num_cpus].  Results identical whatever the number.")
+@click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
+              help="Where the cells run: this machine's processes, or one Ray task per cell.")
+@click.option("--address", default=None, metavar="ADDR",
+              help="--backend ray: join this Ray cluster (e.g. 10.0.0.1:6379 or auto) instead of starting one.")
+@click.option("--resume", is_flag=True,
+              help="Reuse the cells already finished in DIR/cells/ (same config, stages, slots); run only the rest.")
 @click.option("--report/--no-report", default=False, show_default=True, help="Also write DIR/report.md.")
 @click.option("--artifacts", type=click.Path(file_okay=False), default=None,
               help="Where the generated traces and per-cell results MCAPs go  [default: DIR/artifacts]")
@@ -41,7 +52,8 @@ def _default_methods() -> str:
 @click.option("--progress/--no-progress", default=True, show_default=True)
 @config_options
 @cli_errors
-def eval_cmd(loads: str, n_seeds: int, methods: str, out_dir: str, slots: int, jobs: int, report: bool,
+def eval_cmd(loads: str, n_seeds: int, methods: str, out_dir: str, slots: int, vehicles: str | None, uavs: str | None,
+             jobs: int | None, backend: str, address: str | None, resume: bool, report: bool,
              artifacts: str | None, alloc_views: bool, replot: bool, log_level: str, progress: bool, config_path: str | None,
              overrides: tuple[str, ...]) -> None:
     """Compare the paper's methods (and ours) on generated held-out traces.
@@ -52,8 +64,8 @@ def eval_cmd(loads: str, n_seeds: int, methods: str, out_dir: str, slots: int, j
     from tqdm import tqdm
 
     from edgesched.eval.methods import EvalError, parse_methods
+    from edgesched.eval.runner import EvalFailed, run_eval
     from edgesched.eval.runner import replot as redraw
-    from edgesched.eval.runner import run_eval
 
     cfg = load_config(config_path, overrides)
     if replot:
@@ -74,14 +86,26 @@ def eval_cmd(loads: str, n_seeds: int, methods: str, out_dir: str, slots: int, j
         bar.set_postfix_str(f"{key} {wall:.1f} s", refresh=False)
         bar.update(1)
 
+    def on_retry(key: str, attempt: int, error: str) -> None:
+        click.echo(f"retrying {key} (attempt {attempt} failed: {error})", err=True)
+
     try:
         res = run_eval(cfg, chosen, loads, n_seeds, out_dir, slots=slots, jobs=jobs, artifacts=artifacts,
                        alloc_views=alloc_views, report=report, command=command,
-                       progress=lambda n: bar.reset(total=n), on_done=on_done, log_level=log_level)
+                       progress=lambda n: bar.reset(total=n), on_done=on_done, log_level=log_level,
+                       backend=backend, address=address, resume=resume, vehicles=vehicles, uavs=uavs,
+                       on_retry=on_retry)
     except EvalError as exc:
         raise click.UsageError(str(exc)) from exc
+    except EvalFailed as exc:
+        bar.close()
+        for f in exc.failed:
+            click.echo(f"  [FAIL] {f['key']}: {f['attempts']} attempts, last error {f['error']}", err=True)
+        raise click.ClickException(str(exc)) from None
     finally:
         bar.close()
+    for key, n in res.retried.items():
+        click.echo(f"  [retried] {key}: succeeded on attempt {n}")
     click.echo(f"wrote {res.out_dir}/results.csv ({len(res.rows)} rows), per_slot.csv, summary.json, "
                f"{len(res.figures)} figures{', report.md' if report else ''} in {res.wall_s:.0f} s")
     for c in res.checks:

@@ -39,10 +39,11 @@ SIGNED_UNITS = {"dB", "dBm", "dBi", "dBm/Hz", "dB/dec", "Mb²"}
 
 
 def c(default: Any, source: str, unit: str = "", doc: str = "", lo: float | None = None, hi: float | None = None,
-      lo_open: bool = False) -> Any:
+      lo_open: bool = False, hashed: bool = True) -> Any:
     """A config field with its source, unit, a one-line description and its valid range
-    [``lo``, ``hi``] (``lo_open``: lo itself excluded)."""
-    meta = {"source": source, "unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open}
+    [``lo``, ``hi``] (``lo_open``: lo itself excluded).  ``hashed=False``: an execution knob
+    that cannot change any result (CPUs, retries, memory): left out of ``config_hash``."""
+    meta = {"source": source, "unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open, "hashed": hashed}
     if isinstance(default, (list, dict)):
         return field(default_factory=lambda d=default: type(d)(d), metadata=meta)
     return field(default=default, metadata=meta)
@@ -357,6 +358,33 @@ class EvalConfig:
                         "slot shown in the allocation views")
     alloc_method: str = c("proposed", PAPER_TEXT, "", "method of the allocation views (falls back to the first LP method run)")
     alloc_max_vehicles: int = c(20, IMPL, "", "vehicles with a task shown in the allocation views")
+    max_retries: int = c(2, IMPL + ": a cell is deterministic, so a retry only repeats work after a crash", "",
+                         "a failed cell is run again up to this many times (--backend local and ray)", hashed=False)
+
+
+@dataclass(frozen=True)
+class RayConfig:
+    """``edgesched eval --backend ray`` (``edgesched/eval/backends.py``).  Execution only:
+    none of these is in ``config_hash`` (results do not depend on them)."""
+    num_cpus: int = c(0, IMPL + ": a 2-core machine runs 2 cells at once", "",
+                      "CPUs of the Ray instance started in-process when no --address is given (0 = every core)",
+                      hashed=False)
+    object_store_mb: int = c(128, IMPL + ": cells return ~100 kB; Ray's minimum is 75 MiB", "MiB",
+                             "object store of the in-process Ray instance", lo=75, hashed=False)
+    cpus_per_cell: float = c(1.0, IMPL + ": one pipeline per core (torch and the LP use one thread)", "",
+                             "Ray CPUs reserved by one cell task", lo=0, lo_open=True, hashed=False)
+
+
+@dataclass(frozen=True)
+class DistributedConfig:
+    """``--trajectory socp-distributed`` with one ``edgesched uav-agent`` per UAV
+    (``edgesched/trajectory/distributed.py``, ``edgesched/apps/uav_agent.py``)."""
+    uav_budget_ms: float = c(150.0, IMPL + ": one SOCP solve takes 2–10 ms here; 15× that covers a loaded machine",
+                             "ms", "the daemon waits this long for one agent's answer before it hovers that UAV",
+                             lo=0, lo_open=True)
+    slot_budget_ms: float = c(500.0, IMPL + ": half the 1 s slot, leaving the rest to links, resources and the LPs",
+                              "ms", "after this long in one slot every UAV still unanswered hovers", lo=0, lo_open=True)
+    keep_slots: int = c(8, IMPL, "slots", "slots of sensed data / moves an agent keeps while it waits", lo=1)
 
 
 @dataclass(frozen=True)
@@ -408,6 +436,8 @@ class Config:
     madqn: MadqnConfig = field(default_factory=MadqnConfig)
     maddpg: MaddpgConfig = field(default_factory=MaddpgConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    ray: RayConfig = field(default_factory=RayConfig)
+    distributed: DistributedConfig = field(default_factory=DistributedConfig)
     bus: BusConfig = field(default_factory=BusConfig)
     io: IoConfig = field(default_factory=IoConfig)
 
@@ -559,7 +589,13 @@ def to_json(cfg: Config) -> str:
 
 
 def config_hash(cfg: Config) -> str:
-    return hashlib.sha256(to_json(cfg).encode()).hexdigest()[:16]
+    """Hash of every field except the execution knobs (``hashed=False``: CPUs, retries …)."""
+    d = to_dict(cfg)
+    for sec in dataclasses.fields(Config):
+        for f in dataclasses.fields(getattr(cfg, sec.name)):
+            if not f.metadata.get("hashed", True):
+                d[sec.name].pop(f.name, None)
+    return hashlib.sha256(json.dumps(d, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:16]
 
 
 def to_toml(cfg: Config) -> str:

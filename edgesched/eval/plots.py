@@ -228,6 +228,33 @@ def allocation_figure(path: Path, v: dict[str, Any]) -> Path:
     return _save(fig, path)
 
 
+def fleet_scaling(path: Path, rows: list[dict[str, Any]], methods: dict[str, StageChoice],
+                  fleets: Sequence[tuple[int, int]]) -> Path:
+    """Success rate, delay and R_t per fleet (mean ± std over loads and seeds) of every method."""
+    fig = Figure(figsize=(13.0, 4.2))
+    names = [f"{v} veh\n{u} UAV" for v, u in fleets]
+    x = np.arange(len(fleets))
+    for i, (key, ylabel) in enumerate((("success_rate", "task success rate"), ("mean_delay_s", "mean delay (s)"),
+                                       ("coverage_metric", "R_t per slot"))):
+        ax = fig.add_subplot(1, 3, i + 1)
+        for k, m in enumerate(methods):
+            vals = [[float(r[key]) for r in rows if r["method"] == m and int(r["vehicles"]) == v and int(r["uavs"]) == u]
+                    for v, u in fleets]
+            mean = np.array([np.mean(a) if a else np.nan for a in vals])
+            std = np.array([np.std(a, ddof=1) if len(a) > 1 else 0.0 for a in vals])
+            c = colour(m, k)
+            ax.errorbar(x, mean, yerr=std, color=c, marker=MARKERS[k % len(MARKERS)], ms=5, lw=1.4, capsize=3,
+                        label=label(m))
+        ax.set_xticks(x)
+        ax.set_xticklabels(names, fontsize=8)
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        if i == 0:
+            ax.legend(fontsize=7)
+    fig.suptitle("Fleet scaling (mean ± std over loads and seeds)", fontsize=10)
+    return _save(fig, path)
+
+
 def eval_figures(out_dir: Path, rows: list[dict[str, Any]], per_slot: list[dict[str, Any]], views: list[dict[str, Any]],
                  methods: dict[str, StageChoice], loads: Sequence[float], cfg: Config) -> list[Path]:
     out_dir = Path(out_dir)

@@ -52,13 +52,14 @@ def _table(agg: dict, methods: dict[str, StageChoice], loads: Sequence[float], k
 
 
 def write_report(res: EvalResult, methods: dict[str, StageChoice], loads: Sequence[float], seeds: Sequence[int],
-                 slots: int, cfg: Config, command: str) -> Path:
+                 slots: int, cfg: Config, command: str, fleet: tuple[int, int] | None = None) -> Path:
     agg = aggregate(res.rows)
+    n_veh, n_uav = fleet or (cfg.fleet.n_vehicles, cfg.fleet.n_uavs)
     L: list[str] = ["# Evaluation (paper §V)", ""]
     L += ["Produced by", "", "```sh", command or "edgesched eval", "```", ""]
     L += [f"Wall time {res.wall_s:.0f} s on this machine ({platform.machine()}, Python {platform.python_version()}); "
           f"config hash `{config_hash(cfg)}`.  For each load and each evaluation seed a trace of {slots} slots "
-          f"({cfg.fleet.n_vehicles} vehicles, {cfg.fleet.n_uavs} UAVs, constant load) is generated with generator "
+          f"({n_veh} vehicles, {n_uav} UAVs, constant load) is generated with generator "
           f"seed {', '.join(str(s) for s in seeds)} (`eval.seed_base` = {cfg.eval.seed_base}; training traces use "
           f"seeds 100 … 999, the held-out replay traces seeds 1 and 2).  Every method replays every trace through "
           f"the same pipeline; ± is the sample standard deviation over seeds.  The paper's LVM-Traj needs a large "
@@ -94,6 +95,46 @@ def write_report(res: EvalResult, methods: dict[str, StageChoice], loads: Sequen
           "delay, objective), `summary.json` (aggregates and checks), `alloc_omega2_*.json` (allocation-view data), "
           "`timings.json` (wall time per cell; the only file that changes between identical runs besides this "
           "report's wall time).", ""]
+    path = res.out_dir / "report.md"
+    path.write_text("\n".join(L))
+    return path
+
+
+def write_fleet_index(res: EvalResult, methods: dict[str, StageChoice], loads: Sequence[float],
+                      seeds: Sequence[int], slots: int, cfg: Config, command: str,
+                      fleets: Sequence[tuple[int, int]]) -> Path:
+    """``report.md`` of an evaluation over several fleets: the fleet-scaling figure, a
+    success / delay table per fleet (mean over loads and seeds) and links to each fleet's
+    own report in ``fleet_v<V>_u<U>/``."""
+    L: list[str] = ["# Evaluation over fleets (paper §V)", "", "Produced by", "", "```sh", command or "edgesched eval",
+                    "```", ""]
+    L += [f"Wall time {res.wall_s:.0f} s on this machine ({platform.machine()}, Python {platform.python_version()}); "
+          f"config hash `{config_hash(cfg)}`.  Fleets: "
+          + ", ".join(f"{v} vehicles × {u} UAVs" for v, u in fleets)
+          + f"; loads {', '.join(fmt_load(x) for x in loads)} Mb; seeds {', '.join(str(s) for s in seeds)}; "
+          f"{slots} slots per trace.  Each (fleet, load, seed) has its own generated held-out trace.", ""]
+    L += ["## Scaling", "", "![fleet scaling](fleet_scaling.png)", ""]
+    for key, title, fmt in (("success_rate", "Task success rate", "{:.4f}"),
+                            ("mean_delay_s", "Mean task completion time (s)", "{:.4f}"),
+                            ("coverage_metric", "Coverage metric R_t per slot", "{:.3f}")):
+        L += [f"### {title} (mean over loads and seeds)", "",
+              "| method | " + " | ".join(f"{v} veh / {u} UAV" for v, u in fleets) + " |",
+              "|---|" + "---:|" * len(fleets)]
+        for m in methods:
+            cells = []
+            for v, u in fleets:
+                xs = [float(r[key]) for r in res.rows if r["method"] == m and int(r["vehicles"]) == v
+                      and int(r["uavs"]) == u]
+                cells.append(fmt.format(sum(xs) / len(xs)) if xs else "–")
+            L.append(f"| {label(m)} | " + " | ".join(cells) + " |")
+        L.append("")
+    L += ["## Per fleet", ""]
+    for v, u in fleets:
+        tag = f"v{v}_u{u}"
+        mine = [c for c in res.checks if c.get("fleet") == tag]
+        passed = sum(c["status"] == "pass" for c in mine)
+        L.append(f"- [{v} vehicles, {u} UAVs](fleet_{tag}/report.md): {passed} of {len(mine)} findings pass")
+    L.append("")
     path = res.out_dir / "report.md"
     path.write_text("\n".join(L))
     return path

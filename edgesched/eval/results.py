@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import csv
 import io
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -15,6 +15,7 @@ from edgesched.eval.methods import fmt_load
 
 CSV_COLUMNS = ("method", "load_mb", "seed", "success_rate", "mean_delay_s", "energy_flight_j", "energy_compute_j",
                "energy_comm_j", "objective", "coverage_metric")
+FLEET_COLUMNS = ("vehicles", "uavs")   # results.csv: after CSV_COLUMNS; per_slot.csv: last
 EXTRA_COLUMNS = ("weighted_energy", "tasks", "slots", "mean_normalized_delay", "objective_without_macro",
                  "covered_vehicles", "double_covered", "trajectory_fallbacks", "macro_calls", "macro_kept",
                  "checker_accepted", "checker_rejected", "input_errors", "local_share", "uav_share", "bs_share",
@@ -86,7 +87,7 @@ def read_csv(path: str | Path) -> list[dict[str, Any]]:
                     d[k] = v
                     continue
                 try:
-                    d[k] = int(v) if k in ("seed", "slot", "tasks", "slots") else float(v)
+                    d[k] = int(v) if k in ("seed", "slot", "tasks", "slots", "vehicles", "uavs") else float(v)
                 except ValueError:
                     d[k] = v
             rows.append(d)
@@ -103,5 +104,5 @@ class EvalResult:
     figures: list[Path]
     wall_s: float
     timings: dict[str, float]
-
+    retried: dict[str, int] = field(default_factory=dict)   # task key → attempts (> 1)
 

@@ -1,362 +1,316 @@
 """``edgesched eval``: the paper's comparison (§V) on held-out generated traces.
 
-For every load L and evaluation seed s a trace is generated (``edgesched.io.generate``,
+For every fleet (V vehicles, U UAVs: ``--vehicles`` × ``--uavs``, default the config's
+fleet), load L and evaluation seed s a trace is generated (``edgesched.io.generate``,
 generator seed s = ``eval.seed_base`` + k, k = 0 … N−1; training uses seeds 100 … 999 and
 the held-out replay traces are seeds 1 and 2, so the three sets are disjoint), then every
-method replays it in-process through the one pipeline (``run_replay``).  A cell is one
-(method, load, seed); cells are independent and deterministic, so they may run in worker
-processes (``--jobs``) and the outputs are identical whatever the number of workers.
+method replays it through the one pipeline (``run_replay``).  A cell is one (method,
+fleet, load, seed); cells are independent and deterministic, so they may run in worker
+processes (``--jobs``) or as Ray tasks (``--backend ray``, ``eval.backends``) and the outputs
+are identical whatever ran them.  Each finished cell is stored at once in
+``cells/<method>/v<V>_u<U>/load<L>_seed<s>.json`` and ``results.csv`` is rewritten with the
+rows so far; ``--resume`` reuses the stored cells whose config hash, stages, slots and trace
+match.  A failing cell is retried (``eval.max_retries``); one that fails every attempt is
+listed in ``failed.json`` and the run ends with :class:`EvalFailed` after writing the rest.
 
 The methods are in ``eval.methods``, the tables in ``eval.results``, the paper's findings
 in ``eval.checks``, the figures in ``eval.plots`` and the report in ``eval.report``.
 
-Outputs in the output directory (all but ``timings.json`` and the report's wall time are
-byte-identical for the same arguments):
+Outputs in the output directory (all but ``timings.json``, ``cells/`` and the report's
+wall time are byte-identical for the same arguments, whatever the backend):
 
-    results.csv      one row per method × load × seed (``CSV_COLUMNS`` first)
-    per_slot.csv     one row per method × load × seed × slot (R_t, success, delay, objective)
+    results.csv      one row per method × fleet × load × seed (``CSV_COLUMNS``, then
+                     ``vehicles``, ``uavs``, then ``EXTRA_COLUMNS``)
+    per_slot.csv     one row per method × fleet × load × seed × slot (R_t, success, delay,
+                     objective; ``vehicles``, ``uavs`` last)
     summary.json     means / stds per method × load and the paper's checks
     *.png            the figures (``edgesched.eval.plots``)
-    alloc_*.json     the single-slot allocation views' data
+    alloc_*.json     the single-slot allocation views' data (first fleet)
     report.md        with ``--report``
+    timings.json     wall times per cell, backend, retried / failed / resumed cells
+    fleet_v<V>_u<U>/ with several fleets: summary, figures and report of each fleet (the
+                     top level then holds summary.json by fleet, fleet_scaling.png and
+                     report.md linking the fleets' reports)
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import dataclasses
 import json
-import multiprocessing as mp
+import os
 import time
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
-import numpy as np
-
-from edgesched.apps.replay import run_replay
 from edgesched.core.config import Config, config_hash
 from edgesched.core.contracts import StageChoice
-from edgesched.core.types import SlotInput
 from edgesched.eval import plots
+from edgesched.eval.cells import (  # noqa: F401 - re-exported: the cell functions' old home
+    Cell,
+    Diagnostics,
+    allocation_view,
+    configure_logs,
+    ensure_trace,
+    fleet_tag,
+    parse_fleet,
+    pick_alloc_method,
+    run_cell,
+    stage_options,
+    summary_row,
+    trace_path,
+)
 from edgesched.eval.checks import paper_checks
-from edgesched.eval.methods import EvalError, eval_seeds, fmt_load, parse_loads
-from edgesched.eval.report import write_report
+from edgesched.eval.methods import EvalError, eval_seeds, parse_loads
+from edgesched.eval.report import write_fleet_index, write_report
 from edgesched.eval.results import (
     CSV_COLUMNS,
     EXTRA_COLUMNS,
+    FLEET_COLUMNS,
     PER_SLOT_COLUMNS,
     EvalResult,
     aggregate,
     read_csv,
     write_csv,
 )
-from edgesched.io.generate import generate_trace
-from edgesched.io.trace import iter_slots
-from edgesched.pipeline import Pipeline
+from edgesched.io.schemas import dumps
+
+if TYPE_CHECKING:
+    from edgesched.eval.backends import Task
 
 
-# ====================================================================== cells
-@dataclass(frozen=True)
-class Cell:
-    method: str
-    choice: StageChoice
-    load_mb: float
-    seed: int
-
-    @property
-    def key(self) -> str:
-        return f"{self.method}/load{fmt_load(self.load_mb)}_seed{self.seed}"
+# ====================================================================== cell records
+def _plain(obj: Any) -> Any:
+    """JSON round trip: every result takes the same path (fresh, from a worker or resumed),
+    so the tables are byte-identical whichever backend or run produced a cell."""
+    return json.loads(dumps(obj))
 
 
-def trace_path(artifacts: Path, load: float, seed: int, slots: int) -> Path:
-    return artifacts / "traces" / f"load{fmt_load(load)}_seed{seed}_slots{slots}.mcap"
+def record_path(out_dir: Path, key: str) -> Path:
+    return out_dir / "cells" / f"{key}.json"
 
 
-def ensure_trace(path: Path, cfg: Config, slots: int, load: float, seed: int) -> Path:
-    """Generate the evaluation trace (a pure function of its arguments) unless present."""
-
-    if not path.is_file():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp")
-        generate_trace(tmp, cfg, slots=slots, vehicles=cfg.fleet.n_vehicles, uavs=cfg.fleet.n_uavs,
-                       loads=[load], seed=seed, progress=False)
-        tmp.replace(path)
-    return path
-
-
-def stage_options(seed: int) -> dict[str, dict[str, Any]]:
-    """Inference only: no online learning, the LLM in replay mode (no wall budget)."""
-    return {"resources": {"learn": False, "seed": seed}, "macro": {"mode": "replay"}}
+def fingerprint(task: Task, cfg: Config, slots: int) -> dict[str, Any]:
+    """What a stored cell record must match to be reused by ``--resume``."""
+    fp: dict[str, Any] = {"key": task.key, "kind": task.kind, "config_hash": config_hash(cfg), "slots": int(slots),
+                          "trace": Path(task.trace).name}
+    if task.kind == "cell":
+        fp["stages"] = task.args[0].choice.as_dict()
+    else:
+        fp["stages"] = task.args[1].as_dict()
+    return fp
 
 
-def summary_row(method: str, choice: StageChoice, load: float, seed: int, s: dict[str, Any], cfg: Config) -> dict[str, Any]:
-    e = s["energy_j"]
-    w = cfg.weights
-    return {
-        "method": method, "load_mb": float(load), "seed": int(seed),
-        "success_rate": s["success_rate"], "mean_delay_s": s["mean_delay_s"],
-        "energy_flight_j": e["flight"], "energy_compute_j": e["compute"], "energy_comm_j": e["comm"],
-        "objective": s["objective"], "coverage_metric": s["coverage_metric"],
-        "weighted_energy": w.energy_fig_flight * e["flight"] + w.energy_fig_compute * e["compute"] + w.energy_fig_comm * e["comm"],
-        "tasks": s["tasks"], "slots": s["slots"], "mean_normalized_delay": s["mean_normalized_delay"],
-        "objective_without_macro": s["objective_without_macro"], "covered_vehicles": s["covered_vehicles"],
-        "double_covered": s["double_covered"], "trajectory_fallbacks": s["trajectory_fallbacks"],
-        "macro_calls": s["macro_calls"], "macro_kept": s["macro_kept"],
-        "checker_accepted": s["checker"]["accepted"], "checker_rejected": s["checker"]["rejected"],
-        "input_errors": s["input_errors"], **choice.as_dict(), "config_hash": config_hash(cfg),
-    }
+def write_record(out_dir: Path, task: Task, fp: dict[str, Any], result: dict[str, Any], attempts: int) -> None:
+    path = record_path(out_dir, task.key)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    body = {k: v for k, v in result.items() if k not in ("wall_s", "attempt", "key")}
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(dumps({"fingerprint": fp, "result": body, "wall_s": round(float(result.get("wall_s", 0.0)), 3),
+                           "attempts": int(attempts)}) + b"\n")
+    tmp.replace(path)
 
 
-def run_cell(cell: Cell, trace: Path, cfg: Config, artifacts: Path | None) -> dict[str, Any]:
-    """Replay one trace with one method; returns {row, per_slot, wall_s}."""
-
-    per_slot: list[dict[str, Any]] = []
-    diag = Diagnostics(cfg)
-
-    def on_slot(res: Any) -> None:
-        m = res.metrics
-        diag.add(res)
-        per_slot.append({"method": cell.method, "load_mb": cell.load_mb, "seed": cell.seed, "slot": m["slot"],
-                         "coverage_metric": m["coverage_metric"], "covered_vehicles": m["covered_vehicles"],
-                         "altitude_sum_m": float(np.sum(res.uav_pos[:, 2])), "e_flight_j": m["energy_j"]["flight"],
-                         "success_rate": m["success_rate"], "mean_delay_s": m["mean_delay_s"],
-                         "objective": m["objective"], "tasks": m["tasks"]})
-
-    out = summ = None
-    if artifacts is not None:
-        base = artifacts / "runs" / cell.method
-        base.mkdir(parents=True, exist_ok=True)
-        stem = f"load{fmt_load(cell.load_mb)}_seed{cell.seed}"
-        out, summ = base / f"{stem}.mcap", base / f"{stem}.summary.json"
-    t0 = time.perf_counter()
-    s = run_replay(trace, cfg, cell.choice, seed=cell.seed, out=out, summary_json=summ, on_slot=on_slot,
-                   stage_options=stage_options(cell.seed))
-    row = summary_row(cell.method, cell.choice, cell.load_mb, cell.seed, s, cfg)
-    row.update(diag.result())
-    return {"key": cell.key, "row": row, "per_slot": per_slot, "wall_s": time.perf_counter() - t0}
+def read_record(out_dir: Path, fp: dict[str, Any]) -> dict[str, Any] | None:
+    """The stored result of a finished task if it matches ``fp`` exactly (else None)."""
+    try:
+        rec = json.loads(record_path(out_dir, fp["key"]).read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(rec, dict) or rec.get("fingerprint") != fp or not isinstance(rec.get("result"), dict):
+        return None
+    return {**rec["result"], "key": fp["key"], "wall_s": float(rec.get("wall_s", 0.0)), "resumed": True}
 
 
-class Diagnostics:
-    """Where the load went and why tasks failed, over the slots of a cell (explains the
-    LP-vs-MADDPG comparison): shares of the load computed locally / at UAVs / at the BS,
-    the BS load per slot and how much of it exceeds the BS capacity f_I Δt / c, and, of the
-    failed tasks, the share whose local / UAV / BS branch missed the deadline."""
+class EvalFailed(RuntimeError):
+    """Some cells still failed after their retries; the others' results are written."""
 
-    def __init__(self, cfg: Config) -> None:
-        cp = cfg.compute
-        self.cap_bs = cp.f_bs_hz * cfg.fleet.slot_s / cp.cycles_per_bit * 1e-6
-        self.load = np.zeros(3)
-        self.total = 0.0
-        self.bs_over = 0.0
-        self.late = np.zeros(3)
-        self.failed = 0
-        self.slots = 0
-        self.t_sum = np.zeros(3)       # branch completion times summed over the tasks that use the branch
-        self.t_n = np.zeros(3)
-
-    def add(self, res: Any) -> None:
-        fin = res.final
-        size = fin.problem.bits * 1e-6
-        g, out = fin.solution.gamma, fin.outcome
-        part = (g * size[:, None]).sum(axis=0)
-        self.load += part
-        self.total += float(size.sum())
-        self.bs_over += max(0.0, float(part[2]) - self.cap_bs)
-        bad = out.active & ~out.success
-        tmax = fin.problem.deadline_s
-        self.late += [float((bad & (out.t_local > tmax)).sum()), float((bad & (out.t_uav > tmax)).sum()),
-                      float((bad & (out.t_bs > tmax)).sum())]
-        self.failed += int(bad.sum())
-        self.slots += 1
-        for k, t in enumerate((out.t_local, out.t_uav, out.t_bs)):
-            use = out.active & (g[:, k] > 0) & np.isfinite(t)
-            self.t_sum[k] += float(t[use].sum())
-            self.t_n[k] += float(use.sum())
-
-    def result(self) -> dict[str, float]:
-        sh = self.load / self.total if self.total > 0 else np.zeros(3)
-        lt = self.late / self.failed if self.failed else np.zeros(3)
-        n = max(1, self.slots)
-        tb = np.divide(self.t_sum, self.t_n, out=np.zeros(3), where=self.t_n > 0)
-        return {"local_share": float(sh[0]), "uav_share": float(sh[1]), "bs_share": float(sh[2]),
-                "mean_t_local_s": float(tb[0]), "mean_t_uav_s": float(tb[1]), "mean_t_bs_s": float(tb[2]),
-                "bs_load_mb": float(self.load[2] / n), "bs_over_capacity_mb": self.bs_over / n,
-                "failed_late_local": float(lt[0]), "failed_late_uav": float(lt[1]), "failed_late_bs": float(lt[2])}
-
-
-# ====================================================================== allocation views
-def allocation_view(cfg: Config, choice: StageChoice, method: str, trace: Path, slot: int, omega2: float,
-                    max_vehicles: int, seed: int) -> dict[str, Any]:
-    """One slot's allocation (paper Figs. AoIOver / DistOver) with ω2 = ``omega2``: per
-    vehicle ratios γ and branch completion times, and the load on the BS, each UAV and the
-    vehicles (local), with the nodes' per-slot capacities."""
-
-    c2 = dataclasses.replace(cfg, weights=dataclasses.replace(cfg.weights, omega2=float(omega2)))
-    pipe = Pipeline(c2, choice, seed=seed, stage_options=stage_options(seed))
-    res = inp = None
-    for item in iter_slots(str(trace), c2):
-        if not isinstance(item, SlotInput):
-            continue
-        res, inp = pipe.run_slot(item), item
-        if item.slot >= slot:
-            break
-    if res is None or inp is None:
-        raise EvalError(f"allocation view: trace {trace} holds no slot")
-    fin = res.final
-    g, out = fin.solution.gamma, fin.outcome
-    size = inp.tasks.size_mb
-    act = np.flatnonzero(size > 0)[:max_vehicles]
-    cp = c2.compute
-    cap = cfg.fleet.slot_s / cp.cycles_per_bit * 1e-6
-    assoc = res.links.assoc
-    n_u = len(res.uav_pos)
-    uav_load = [float((g[assoc == u, 1] * size[assoc == u]).sum()) for u in range(n_u)]
-
-    def fl(a: Iterable[float]) -> list[float]:
-        return [float(round(float(x), 6)) + 0.0 for x in a]
-
-    return {
-        "method": method, "stages": choice.as_dict(), "omega2": float(omega2), "slot": int(res.slot),
-        "load_mb": float(size.sum()), "trace": trace.name, "config_hash": config_hash(c2),
-        "vehicle_ids": [int(inp.vehicles.ids[m]) for m in act],
-        "size_mb": fl(size[act]), "uav": [int(assoc[m]) for m in act],
-        "gamma_local": fl(g[act, 0]), "gamma_uav": fl(g[act, 1]), "gamma_bs": fl(g[act, 2]),
-        "t_local_s": fl(out.t_local[act]), "t_uav_s": fl(np.minimum(out.t_uav[act], 1e3)),
-        "t_bs_s": fl(np.minimum(out.t_bs[act], 1e3)), "deadline_s": float(cfg.tasks.deadline_s),
-        "load_bs_mb": float(round(float((g[:, 2] * size).sum()), 6)),
-        "load_uav_mb": fl(uav_load), "load_local_mb": float(round(float((g[:, 0] * size).sum()), 6)),
-        "cap_bs_mb": cp.f_bs_hz * cap, "cap_uav_mb": cp.f_uav_hz * cap, "cap_vehicle_mb": cp.f_vehicle_hz * cap,
-        "success_rate": res.metrics["success_rate"], "mean_delay_s": res.metrics["mean_delay_s"],
-        "energy_j": res.metrics["energy_j"], "objective": res.metrics["objective"],
-    }
-
-
-def pick_alloc_method(cfg: Config, methods: dict[str, StageChoice]) -> str | None:
-    """``eval.alloc_method`` if it is run, else the first LP method run (None: no view)."""
-    if cfg.eval.alloc_method in methods:
-        return cfg.eval.alloc_method
-    return next((m for m, ch in methods.items() if ch.offload == "lp"), None)
-
-
-# ====================================================================== worker
-def configure_logs(level: str | None) -> None:
-    """Drop stage log lines below ``level`` (the LLM stage logs every call at info)."""
-    if level is None:
-        return
-    import logging
-
-    import structlog
-
-    structlog.configure(wrapper_class=structlog.make_filtering_bound_logger(getattr(logging, level.upper(), logging.INFO)))
-
-
-def _work(task: tuple) -> dict[str, Any]:
-    kind = task[0]
-    if kind == "cell":
-        _, cell, trace, cfg, artifacts = task
-        return run_cell(cell, trace, cfg, artifacts)
-    _, cfg, choice, method, trace, slot, omega2, max_v, seed = task
-    t0 = time.perf_counter()
-    view = allocation_view(cfg, choice, method, trace, slot, omega2, max_v, seed)
-    return {"key": f"alloc/{omega2:g}", "view": view, "wall_s": time.perf_counter() - t0}
-
-
-def _cost(task: tuple) -> int:
-    """Rough relative cost for scheduling: LLM cells first (≈ 1 s per slot)."""
-    if task[0] == "cell":
-        return 100 if task[1].choice.macro == "llm" else 1
-    return 50
+    def __init__(self, out_dir: Path, failed: list[dict[str, Any]], done: int) -> None:
+        self.out_dir, self.failed, self.done = out_dir, failed, done
+        names = ", ".join(f"{f['key']} ({f['attempts']} attempts: {f['error']})" for f in failed[:5])
+        super().__init__(f"{len(failed)} of {len(failed) + done} cells failed after their retries: {names}"
+                         f"{' …' if len(failed) > 5 else ''}; the {done} finished cells are in {out_dir} "
+                         f"(results.csv, cells/); rerun with --resume to run only what is missing")
 
 
 # ====================================================================== the run
 def run_eval(cfg: Config, methods: dict[str, StageChoice], loads: Sequence[float], n_seeds: int, out_dir: str | Path,
-             slots: int = 100, jobs: int = 1, artifacts: str | Path | None = None, alloc_views: bool = True,
+             slots: int = 100, jobs: int | None = None, artifacts: str | Path | None = None, alloc_views: bool = True,
              report: bool = False, command: str = "", progress: Callable[[int], Any] | None = None,
-             on_done: Callable[[str, float], None] | None = None, log_level: str | None = None) -> EvalResult:
+             on_done: Callable[[str, float], None] | None = None, log_level: str | None = None,
+             backend: str = "local", address: str | None = None, resume: bool = False,
+             vehicles: Sequence[int] | None = None, uavs: Sequence[int] | None = None,
+             on_retry: Callable[[str, int, str], None] | None = None) -> EvalResult:
     """Run every cell, write the CSVs, the figures and (``report``) ``report.md``.
 
+    The grid is methods × fleets (``vehicles`` × ``uavs``, default the config's) × loads ×
+    seeds.  Each finished cell is stored at once under ``DIR/cells/`` and ``results.csv`` is
+    rewritten with the rows so far; ``resume`` reuses the stored cells that match.
     ``progress(total)`` is called once with the number of tasks; ``on_done(key, wall_s)``
-    after each one (in completion order)."""
+    after each one (in completion order); ``on_retry(key, attempt, error)`` when a local
+    attempt failed and is run again.  Raises :class:`EvalFailed` (after writing what
+    finished) when a cell failed every attempt."""
+    from edgesched.eval.backends import BACKENDS, Task, fail_once_keys, run_local, run_ray
+
     t_start = time.perf_counter()
     if slots < 1:
         raise EvalError("--slots must be >= 1")
-    if jobs < 1:
+    if jobs is not None and jobs < 1:
         raise EvalError("--jobs must be >= 1")
+    if backend not in BACKENDS:
+        raise EvalError(f"--backend {backend!r}: choose one of {', '.join(BACKENDS)}")
+    if address and backend != "ray":
+        raise EvalError("--address needs --backend ray")
     loads = parse_loads(loads)
     seeds = eval_seeds(cfg, n_seeds)
-    out_dir = Path(out_dir)
+    fleet_v = parse_fleet(vehicles, cfg.fleet.n_vehicles, "vehicles", 1)
+    fleet_u = parse_fleet(uavs, cfg.fleet.n_uavs, "uavs", 0)
+    fleets = [(v, u) for v in fleet_v for u in fleet_u]
+    out_dir = Path(out_dir).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
-    art = Path(artifacts) if artifacts else out_dir / "artifacts"
+    art = (Path(artifacts) if artifacts else out_dir / "artifacts").resolve()
 
-    tasks: list[tuple] = []
-    for L in loads:
-        for s in seeds:
-            tr = ensure_trace(trace_path(art, L, s, slots), cfg, slots, L, s)
-            for m, ch in methods.items():
-                tasks.append(("cell", Cell(m, ch, L, s), tr, cfg, art))
+    tasks: list[Task] = []
+    for (nv, nu) in fleets:
+        for L in loads:
+            for s in seeds:
+                tr = ensure_trace(trace_path(art, L, s, slots, nv, nu), cfg, slots, L, s, nv, nu)
+                for m, ch in methods.items():
+                    cell = Cell(m, ch, L, s, nv, nu)
+                    tasks.append(Task(cell.key, "cell", str(tr), (cell, cfg, art), 100 if ch.macro == "llm" else 1))
     view_method = pick_alloc_method(cfg, methods) if alloc_views else None
     if view_method:
         vs = int(cfg.eval.alloc_slot)
-        vtr = ensure_trace(trace_path(art, cfg.eval.alloc_load_mb, seeds[0], vs + 1), cfg, vs + 1,
-                           cfg.eval.alloc_load_mb, seeds[0])
+        nv, nu = fleets[0]
+        vtr = ensure_trace(trace_path(art, cfg.eval.alloc_load_mb, seeds[0], vs + 1, nv, nu), cfg, vs + 1,
+                           cfg.eval.alloc_load_mb, seeds[0], nv, nu)
         for w2 in cfg.eval.alloc_omega2:
-            tasks.append(("view", cfg, methods[view_method], view_method, vtr, vs, float(w2),
-                          int(cfg.eval.alloc_max_vehicles), seeds[0]))
+            tasks.append(Task(f"alloc/omega2_{float(w2):g}", "view", str(vtr),
+                              (cfg, methods[view_method], view_method, vs, float(w2), int(cfg.eval.alloc_max_vehicles),
+                               seeds[0]), 50))
     if progress:
         progress(len(tasks))
 
+    fps = {t.key: fingerprint(t, cfg, slots) for t in tasks}
     results: dict[str, dict[str, Any]] = {}
-    order = sorted(range(len(tasks)), key=lambda i: (-_cost(tasks[i]), i))
-    configure_logs(log_level)
-    if jobs == 1:
-        for i in order:
-            r = _work(tasks[i])
-            results[r["key"]] = r
-            if on_done:
-                on_done(r["key"], r["wall_s"])
-    else:
-        with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"), initializer=configure_logs,
-                                    initargs=(log_level,)) as pool:
-            futs = [pool.submit(_work, tasks[i]) for i in order]
-            for f in cf.as_completed(futs):
-                r = f.result()
-                results[r["key"]] = r
+    attempts: dict[str, int] = {}
+    if resume:
+        for t in tasks:
+            r = read_record(out_dir, fps[t.key])
+            if r is not None:
+                results[t.key] = r
                 if on_done:
-                    on_done(r["key"], r["wall_s"])
+                    on_done(t.key, 0.0)
+    todo = sorted((t for t in tasks if t.key not in results), key=lambda t: (-t.cost, tasks.index(t)))
 
-    cells = [t[1] for t in tasks if t[0] == "cell"]
+    cells = [t.args[0] for t in tasks if t.kind == "cell"]
     rank = {m: i for i, m in enumerate(methods)}
-    cells.sort(key=lambda c: (rank[c.method], c.load_mb, c.seed))
-    rows = [results[c.key]["row"] for c in cells]
-    per_slot = [p for c in cells for p in results[c.key]["per_slot"]]
-    views = [results[f"alloc/{float(w):g}"]["view"] for w in cfg.eval.alloc_omega2] if view_method else []
+    cells.sort(key=lambda c: (rank[c.method], c.vehicles, c.uavs, c.load_mb, c.seed))
+    columns = CSV_COLUMNS + FLEET_COLUMNS + EXTRA_COLUMNS
 
-    write_csv(out_dir / "results.csv", rows, CSV_COLUMNS + EXTRA_COLUMNS)
-    write_csv(out_dir / "per_slot.csv", per_slot, PER_SLOT_COLUMNS)
+    def write_rows() -> list[dict[str, Any]]:
+        rows = [results[c.key]["row"] for c in cells if c.key in results]
+        write_csv(out_dir / "results.csv", rows, columns)
+        return rows
+
+    def on_outcome(o: Any) -> None:
+        attempts[o.task.key] = o.attempts
+        if o.result is None:
+            return
+        r = _plain({k: v for k, v in o.result.items() if k not in ("wall_s", "attempt")})
+        r["wall_s"] = float(o.result.get("wall_s", 0.0))
+        results[o.task.key] = r
+        write_record(out_dir, o.task, fps[o.task.key], r, o.attempts)
+        if o.task.kind == "cell":
+            write_rows()
+        if on_done:
+            on_done(o.task.key, r["wall_s"])
+
+    configure_logs(log_level)
+    fail_once = fail_once_keys()
+    if backend == "ray":
+        rep = run_ray(todo, cfg, address, jobs, on_outcome, log_level, fail_once)
+    else:
+        rep = run_local(todo, jobs or 1, int(cfg.eval.max_retries), on_outcome, log_level, fail_once,
+                        on_retry=(lambda t, a, e: on_retry(t.key, a, e)) if on_retry else None)
+
+    rows = write_rows()
+    retried = {k: n for k, n in sorted(attempts.items()) if n > 1}
+    failed = [{"key": o.task.key, "attempts": o.attempts, "error": o.error} for o in rep.failed]
+    wall = time.perf_counter() - t_start
+    timings = {k: round(float(v["wall_s"]), 3) for k, v in sorted(results.items())}
+    run_info = {"wall_s": round(wall, 3), "jobs": jobs, "backend": backend, "address": address, "command": command,
+                "tasks": timings, "retried": retried, "failed": failed,
+                "resumed": sorted(k for k, v in results.items() if v.get("resumed"))}
+    (out_dir / "timings.json").write_text(json.dumps(run_info, indent=1, sort_keys=True) + "\n")
+    if failed:
+        (out_dir / "failed.json").write_text(json.dumps(failed, indent=1, sort_keys=True) + "\n")
+        raise EvalFailed(out_dir, failed, len(rep.done) + len(run_info["resumed"]))
+    if (out_dir / "failed.json").is_file():
+        (out_dir / "failed.json").unlink()
+    per_slot = [p for c in cells for p in results[c.key]["per_slot"]]
+    views = [results[f"alloc/omega2_{float(w):g}"]["view"] for w in cfg.eval.alloc_omega2] if view_method else []
+    write_csv(out_dir / "per_slot.csv", per_slot, PER_SLOT_COLUMNS + FLEET_COLUMNS)
     for v in views:
         (out_dir / f"alloc_omega2_{v['omega2']:g}.json").write_text(json.dumps(v, indent=1, sort_keys=True) + "\n")
-    wall = time.perf_counter() - t_start
-    timings = {k: round(v["wall_s"], 3) for k, v in sorted(results.items())}
-    (out_dir / "timings.json").write_text(json.dumps({"wall_s": round(wall, 3), "jobs": jobs, "command": command,
-                                                      "tasks": timings}, indent=1, sort_keys=True) + "\n")
-    return finish(cfg, out_dir, rows, per_slot, views, methods, loads, seeds, slots, wall, timings, report, command)
+    res = finish(cfg, out_dir, rows, per_slot, views, methods, loads, seeds, slots, wall, timings, report, command,
+                 fleets)
+    res.retried = retried
+    return res
 
 
 def finish(cfg: Config, out_dir: Path, rows: list[dict[str, Any]], per_slot: list[dict[str, Any]],
            views: list[dict[str, Any]], methods: dict[str, StageChoice], loads: list[float], seeds: list[int],
-           slots: int, wall: float, timings: dict[str, float], report: bool, command: str) -> EvalResult:
-    """Checks, summary.json, figures and (``report``) report.md from the cells' results."""
+           slots: int, wall: float, timings: dict[str, float], report: bool, command: str,
+           fleets: list[tuple[int, int]] | None = None) -> EvalResult:
+    """Checks, summary.json, figures and (``report``) report.md from the cells' results.
+
+    One fleet: the outputs of a single-fleet evaluation, in ``out_dir``.  Several fleets:
+    the same per fleet in ``out_dir/fleet_v<V>_u<U>/`` (the allocation views with the first
+    fleet), and in ``out_dir`` a summary.json by fleet, ``fleet_scaling.png`` and a report
+    that links the fleets' reports."""
+    fleets = fleets or [(cfg.fleet.n_vehicles, cfg.fleet.n_uavs)]
+    if len(fleets) == 1:
+        return _finish_one(cfg, out_dir, rows, per_slot, views, methods, loads, seeds, slots, wall, timings, report,
+                           command, fleets[0], summary_extra=None)
+    subs: list[EvalResult] = []
+    by_fleet: dict[str, Any] = {}
+    for k, (nv, nu) in enumerate(fleets):
+        tag = fleet_tag(nv, nu)
+        sub = out_dir / f"fleet_{tag}"
+        sub.mkdir(parents=True, exist_ok=True)
+        fr = [r for r in rows if int(r["vehicles"]) == nv and int(r["uavs"]) == nu]
+        fp = [p for p in per_slot if int(p["vehicles"]) == nv and int(p["uavs"]) == nu]
+        res = _finish_one(cfg, sub, fr, fp, views if k == 0 else [], methods, loads, seeds, slots, wall, timings,
+                          report, command, (nv, nu), summary_extra={"vehicles": nv, "uavs": nu})
+        subs.append(res)
+        by_fleet[tag] = {"vehicles": nv, "uavs": nu, "aggregate": aggregate(fr), "checks": res.checks}
+    checks = [{**c, "fleet": tag, "name": f"[{v['vehicles']} vehicles, {v['uavs']} UAVs] {c['name']}"}
+              for tag, v in by_fleet.items() for c in v["checks"]]
+    summary = {"methods": {m: ch.as_dict() for m, ch in methods.items()}, "method_order": list(methods),
+               "loads_mb": loads, "seeds": seeds, "slots": slots, "config_hash": config_hash(cfg),
+               "fleets": [{"vehicles": v, "uavs": u} for v, u in fleets], "by_fleet": by_fleet}
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
+    figures = [f for s in subs for f in s.figures]
+    figures.append(plots.fleet_scaling(out_dir / "fleet_scaling.png", rows, methods, fleets))
+    res = EvalResult(out_dir, rows, per_slot, views, checks, figures, wall, timings)
+    if report:
+        write_fleet_index(res, methods, loads, seeds, slots, cfg, command, fleets)
+    return res
+
+
+def _finish_one(cfg: Config, out_dir: Path, rows: list[dict[str, Any]], per_slot: list[dict[str, Any]],
+                views: list[dict[str, Any]], methods: dict[str, StageChoice], loads: list[float], seeds: list[int],
+                slots: int, wall: float, timings: dict[str, float], report: bool, command: str,
+                fleet: tuple[int, int], summary_extra: dict[str, Any] | None) -> EvalResult:
     checks = paper_checks(rows, methods, loads, per_slot, cfg.weights.omega_e, views,
                           sensing=(cfg.uav.sensing_range_m, cfg.uav.theta_max_deg))
     summary = {"methods": {m: ch.as_dict() for m, ch in methods.items()}, "method_order": list(methods),
                "loads_mb": loads, "seeds": seeds, "slots": slots, "config_hash": config_hash(cfg),
-               "aggregate": aggregate(rows), "checks": checks}
+               "aggregate": aggregate(rows), "checks": checks, **(summary_extra or {})}
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
     figures = plots.eval_figures(out_dir, rows, per_slot, views, methods, loads, cfg)
     res = EvalResult(out_dir, rows, per_slot, views, checks, figures, wall, timings)
     if report:
-        write_report(res, methods, loads, seeds, slots, cfg, command)
+        write_report(res, methods, loads, seeds, slots, cfg, command, fleet=fleet)
     return res
 
 
@@ -374,6 +328,7 @@ def replot(cfg: Config, out_dir: str | Path, report: bool = True) -> EvalResult:
     methods = {m: StageChoice(**summ["methods"][m]) for m in order}
     views = [json.loads((out_dir / f"alloc_omega2_{float(w):g}.json").read_text()) for w in cfg.eval.alloc_omega2
              if (out_dir / f"alloc_omega2_{float(w):g}.json").is_file()]
+    fleets = sorted({(int(r["vehicles"]), int(r["uavs"])) for r in rows if "vehicles" in r and "uavs" in r}) or None
     return finish(cfg, out_dir, rows, per_slot, views, methods, [float(x) for x in summ["loads_mb"]],
                   [int(x) for x in summ["seeds"]], int(summ["slots"]), float(tim["wall_s"]), tim["tasks"], report,
-                  tim.get("command", ""))
+                  tim.get("command", ""), fleets)
