@@ -488,6 +488,9 @@ class Daemon:
             pubs = Publishers(session)
             pubs.declare(self.keys.offload, "assignments")
             pubs.declare(self.keys.metrics, "metrics")
+            attach = getattr(self.pipeline.trajectory, "attach_bus", None)
+            if callable(attach):      # --trajectory socp-distributed: its agents talk on this session
+                attach(session, self.keys)
             if self.opts.out:
                 from edgesched.apps.replay import RESULT_TOPICS, run_metadata
                 from edgesched.io.trace import JsonMcapWriter
@@ -520,6 +523,9 @@ class Daemon:
                         obj.undeclare()
                     except Exception:  # noqa: BLE001
                         pass
+            detach = getattr(getattr(self.pipeline, "trajectory", None), "detach_bus", None)
+            if callable(detach):
+                detach()
             if session is not None:
                 try:
                     session.close()
@@ -635,7 +641,7 @@ class Daemon:
         result.update({"stages": self.choice.as_dict(), "seed": self.seed, "config_hash": config_hash(self.cfg),
                        "source": "serve", "stop_reason": self.stop_reason or "end",
                        "dropped_at_stop": self.dropped_at_stop, "status": self.status()})
-        for name in ("resources", "macro"):
+        for name in ("trajectory", "resources", "macro"):
             extra = getattr(getattr(self.pipeline, name, None), "summary", None)
             if callable(extra):
                 try:

@@ -14,6 +14,7 @@ COMMANDS = [
     ("replay", "replay"),
     ("serve", "serve"),
     ("serve", "router"),
+    ("uav_agent", "uav_agent"),
     ("record", "record"),
     ("trace", "trace"),
     ("train", "train"),

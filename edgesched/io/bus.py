@@ -14,6 +14,10 @@ key                                dir.   schema (``schemas/``)     what
 ``<base>/status``                  query  (JSON, see README)        daemon status
 ``<base>/alive/daemon``            token  —                         liveliness of the daemon
 ``<base>/alive/record``            token  —                         an ``edgesched record`` is on
+``<base>/sense/<id>``              out    ``edgesched.UavSense``    what UAV id senses (socp-distributed)
+``<base>/plan/<id>``               in     ``edgesched.UavPlan``     uav-agent id's SOCP answer
+``<base>/moved/<id>``              out    ``edgesched.UavMoved``    UAV id's accepted move + covered ids
+``<base>/alive/uav/<id>``          token  —                         ``edgesched uav-agent --id <id>`` is on
 =================================  =====  ========================  ==========================
 
 Every payload is canonical JSON (``edgesched.io.schemas.dumps``) with encoding
@@ -120,6 +124,38 @@ class Keys:
     def everything(self) -> str:
         return f"{self.base}/**"
 
+    # distributed trajectory (``--trajectory socp-distributed`` + ``edgesched uav-agent``)
+    def sense(self, uav_id: int) -> str:
+        return f"{self.base}/sense/{int(uav_id)}"
+
+    def plan(self, uav_id: int) -> str:
+        return f"{self.base}/plan/{int(uav_id)}"
+
+    @property
+    def plan_all(self) -> str:
+        return f"{self.base}/plan/*"
+
+    def moved(self, uav_id: int) -> str:
+        return f"{self.base}/moved/{int(uav_id)}"
+
+    @property
+    def moved_all(self) -> str:
+        return f"{self.base}/moved/*"
+
+    def alive_uav(self, uav_id: int) -> str:
+        return f"{self.base}/alive/uav/{int(uav_id)}"
+
+    @property
+    def alive_uav_all(self) -> str:
+        return f"{self.base}/alive/uav/*"
+
+    def id_under(self, key: str, part: str) -> int | None:
+        """``<id>`` of ``<base>/<part>/<id>`` (e.g. part ``plan``, ``moved``, ``alive/uav``), else None."""
+        head = f"{self.base}/{part}/"
+        if key.startswith(head) and key[len(head):].isdigit():
+            return int(key[len(head):])
+        return None
+
     def state_kind(self, key: str) -> str | None:
         """``vehicles|tasks|uavs`` for a state key of this cell, else None."""
         head = f"{self.base}/state/"
@@ -145,13 +181,18 @@ _TAIL_TOPICS: dict[str, tuple[str, str]] = {
 }
 
 
+# ``<base>/<part>/<id>`` keys of the distributed trajectory → topic (= schema name), one channel each
+_ID_TOPICS: dict[str, str] = {"sense": "uav_sense", "plan": "uav_plan", "moved": "uav_moved"}
+
+
 def topic_for_key(key: str, keys: Keys) -> tuple[str, str] | None:
     """(MCAP topic, schema name) that ``edgesched record`` uses for a sample on ``key``.
 
     Under the configured cell: ``state/vehicles`` → ``vehicles``, ``state/tasks`` → ``tasks``,
     ``state/uavs`` → ``uavs`` (so a recording is a replayable trace), ``assign/offload`` →
     ``assignments`` and ``metrics`` → ``metrics`` (as in results files), ``assign/uav/<id>`` →
-    ``uav_command`` (one channel; the id is in the payload).  The same tails under another
+    ``uav_command`` (one channel; the id is in the payload), ``sense|plan|moved/<id>`` →
+    ``uav_sense|uav_plan|uav_moved`` (likewise).  The same tails under another
     prefix/cell keep the full key as topic.  Any other key → None (not recorded)."""
     parts = key.split("/")
     for n_tail in (1, 2, 3):
@@ -164,6 +205,8 @@ def topic_for_key(key: str, keys: Keys) -> tuple[str, str] | None:
         elif n_tail == 3 and parts[-3] == "assign" and parts[-2] == "uav" and parts[-1].isdigit():
             topic, schema = "uav_command", "uav_command"
             tail = "assign/uav/*"
+        elif n_tail == 2 and parts[-2] in _ID_TOPICS and parts[-1].isdigit():
+            topic = schema = _ID_TOPICS[parts[-2]]
         else:
             continue
         return (topic, schema) if head == keys.base else (key, schema)

@@ -1,0 +1,163 @@
+"""``edgesched uav-agent --id K``: the SOCP of one UAV in its own process (the paper's
+distributed trajectory solve; the daemon side is ``edgesched.trajectory.distributed``).
+
+The agent subscribes to ``<base>/sense/<K>`` (what UAV K senses this slot, from the daemon
+running ``--trajectory socp-distributed``) and to ``<base>/moved/*`` (the accepted positions
+and covered ids of the UAVs, published by the daemon as it accepts them).  As soon as its
+sense message and the moves of every UAV before it in the sequence are in, it solves its own
+SOCP with the same ``UavPlanner`` as the in-process stage (``trajectory.socp.stage``) and
+publishes its position and covered ids on ``<base>/plan/<K>``.  Its liveliness token
+``<base>/alive/uav/<K>`` tells the daemon it is there (a daemon does not wait for an agent
+without one).  By default a client of the daemon (``bus.connect``), like the other tools.
+
+Bad input (malformed sense / moved messages) is logged as one structured line, counted and
+dropped; the agent keeps running.  It keeps the data of at most ``distributed.keep_slots``
+slots.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import structlog
+
+from edgesched.core.config import Config
+from edgesched.io.bus import BusOptions, Keys, Publishers, decode_sample, open_session
+from edgesched.io.schemas import InputError
+from edgesched.trajectory.distributed import params_digest, solve_uav
+from edgesched.trajectory.socp.stage import SocpTrajectory
+
+log = structlog.get_logger("edgesched.uav_agent")
+
+
+@dataclass
+class AgentStats:
+    plans: int = 0
+    fallbacks: int = 0            # the agent's own SOCP fell back (solver / check)
+    errors: Counter = field(default_factory=Counter)   # rejected input by kind
+    solve_ms: list[float] = field(default_factory=list)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"plans": self.plans, "fallbacks": self.fallbacks, "errors": dict(self.errors),
+                "solve_ms_mean": (sum(self.solve_ms) / len(self.solve_ms)) if self.solve_ms else None}
+
+
+class UavAgent:
+    """One UAV's planner on the bus; ``run()`` blocks until ``stop`` is set."""
+
+    def __init__(self, cfg: Config, uav_id: int, bus: BusOptions | None = None, masking: bool | None = None,
+                 fixed_altitude: float | None = None) -> None:
+        self.cfg = cfg
+        self.uav_id = int(uav_id)
+        self.bus = bus or BusOptions()
+        self.keys = Keys.from_config(cfg.bus)
+        stage = SocpTrajectory(cfg, masking=masking, fixed_altitude=fixed_altitude)   # the in-process stage's planner
+        self.planner = stage.planner(self.uav_id)
+        self.digest = params_digest(stage.params, stage.masking)
+        self.keep = int(cfg.distributed.keep_slots)
+        self.stop = threading.Event()
+        self.stats = AgentStats()
+        self._rx: queue.Queue = queue.Queue()
+        self._sense: dict[int, dict[str, Any]] = {}
+        self._moved: dict[int, dict[int, dict[str, Any]]] = {}
+        self._done: set[int] = set()
+
+    # ---------------------------------------------------------------- callbacks (parse, validate, enqueue)
+    def _callback(self, schema: str) -> Callable[[Any], None]:
+        max_bytes = self.cfg.io.max_message_bytes
+
+        def cb(sample: Any) -> None:
+            key = str(sample.key_expr)
+            try:
+                msg = decode_sample(sample, schema, max_bytes, key)
+            except InputError as exc:
+                self._rx.put(("error", exc, key))
+                return
+            except Exception as exc:  # noqa: BLE001 - never let a message kill the callback thread
+                self._rx.put(("error", InputError("bad_json", f"undecodable sample: {exc}", topic=key), key))
+                return
+            self._rx.put((schema, msg, key))
+        return cb
+
+    # ---------------------------------------------------------------- the loop
+    def handle(self, kind: str, msg: Any, key: str) -> dict[str, Any] | None:
+        """One received item; returns the plan to publish when this slot became solvable."""
+        if kind == "error":
+            self.stats.errors[msg.kind] += 1
+            log.warning("rejected", kind=msg.kind, key=key, error=str(msg))
+            return None
+        slot = int(msg["slot"])
+        newest = max([*self._sense, *self._moved, slot])
+        if slot < newest - self.keep or slot in self._done:
+            return None
+        if kind == "uav_sense":
+            if msg["uav"] != self.uav_id or self.keys.sense(self.uav_id) != key:
+                self.stats.errors["unknown_id"] += 1
+                log.warning("rejected", kind="unknown_id", key=key, error=f"sense message for UAV {msg['uav']}")
+                return None
+            self._sense[slot] = msg
+        else:
+            uid = self.keys.id_under(key, "moved")
+            if uid is None or uid != msg["uav"]:
+                self.stats.errors["unknown_id"] += 1
+                return None
+            self._moved.setdefault(slot, {})[uid] = msg
+        for s in [s for s in self._sense if s < newest - self.keep]:
+            del self._sense[s]
+        for s in [s for s in self._moved if s < newest - self.keep]:
+            del self._moved[s]
+        self._done = {s for s in self._done if s >= newest - self.keep}
+        sense = self._sense.get(slot)
+        if sense is None:
+            return None
+        seq = int(sense["seq"])
+        before = [int(u) for u in sense["order"][:seq]]
+        got = self._moved.get(slot, {})
+        if any(u not in got for u in before):
+            return None
+        plan = solve_uav(self.planner, sense, got, self.cfg, self.digest)
+        self._done.add(slot)
+        del self._sense[slot]
+        return plan
+
+    def run(self, on_ready: Callable[[], None] | None = None) -> AgentStats:
+        session = open_session(self.bus, self.cfg.bus, "tool")
+        decl: list[Any] = []
+        try:
+            pubs = Publishers(session)
+            pubs.declare(self.keys.plan(self.uav_id), "uav_plan")
+            decl.append(session.declare_subscriber(self.keys.sense(self.uav_id), self._callback("uav_sense")))
+            decl.append(session.declare_subscriber(self.keys.moved_all, self._callback("uav_moved")))
+            decl.append(session.liveliness().declare_token(self.keys.alive_uav(self.uav_id)))
+            log.info("ready", uav=self.uav_id, key_base=self.keys.base, params=self.digest)
+            if on_ready:
+                on_ready()
+            while not self.stop.is_set():
+                try:
+                    item = self._rx.get(timeout=0.1)
+                except queue.Empty:
+                    continue
+                plan = self.handle(*item)
+                if plan is None:
+                    continue
+                pubs.put_obj(self.keys.plan(self.uav_id), "uav_plan", plan)
+                self.stats.plans += 1
+                self.stats.fallbacks += int(plan["fallback"])
+                self.stats.solve_ms.append(float(plan.get("solve_ms", 0.0)))
+                if plan["fallback"]:
+                    log.warning("trajectory_fallback", slot=plan["slot"], uav=self.uav_id, reason=plan.get("reason"))
+            return self.stats
+        finally:
+            for d in reversed(decl):
+                try:
+                    d.undeclare()
+                except Exception:  # noqa: BLE001
+                    pass
+            try:
+                session.close()
+            except Exception:  # noqa: BLE001
+                pass

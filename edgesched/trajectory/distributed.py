@@ -1,0 +1,325 @@
+"""``--trajectory socp-distributed``: the paper's distributed trajectory solve, each UAV's
+SOCP in its own process (``edgesched uav-agent --id K``), over the Zenoh bus.
+
+Per slot the daemon (this policy, attached to the daemon's session by ``attach_bus``):
+
+1. publishes ``<base>/sense/<K>`` (``edgesched.UavSense``) for every UAV K: the vehicles
+   within its sensing range s_r with their loads, every UAV's previous position in the
+   planning sequence (the paper's order: UAV index), and a digest of the SOCP parameters;
+2. for each UAV in sequence waits at most ``distributed.uav_budget_ms`` (and never past
+   ``distributed.slot_budget_ms`` into the slot) for agent K's answer on
+   ``<base>/plan/<K>`` (``edgesched.UavPlan``) — not at all when K's liveliness token
+   ``<base>/alive/uav/<K>`` is absent;
+3. checks the answer with the one move-safety check (``trajectory.safety.check_move``:
+   d_min to the other UAVs' most recent positions, movement limits, flight box); a missing,
+   late, invalid or unsafe answer makes the UAV take the safe hover of
+   ``trajectory.safety.safe_fallback`` instead, counted by reason;
+4. publishes the accepted move on ``<base>/moved/<K>`` (``edgesched.UavMoved``): the
+   position and the ids of every vehicle of the slot inside its disc.  The UAVs after K in
+   the sequence plan from these: they mask K's covered vehicles and keep d_min from K's new
+   position, exactly as the in-process ``socp`` stage does.
+
+An agent (:func:`solve_uav`) plans with the same ``UavPlanner`` / ``SocpParams`` as the
+in-process stage (``trajectory.socp.stage``), from the same numbers (JSON keeps a float
+exactly), so with every agent answering the commands are the in-process ``socp``'s, byte for
+byte.  Only the daemon decides what a UAV is commanded; an agent's answer is a proposal.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import threading
+import time
+from collections import Counter
+from typing import Any
+
+import numpy as np
+import structlog
+
+from edgesched.core.config import Config
+from edgesched.core.contracts import StageError, TrajectoryInput
+from edgesched.core.types import TrajectoryResult
+from edgesched.model.coverage import claim_coverage, coverage_mask, double_coverage
+from edgesched.trajectory.safety import check_move, safe_fallback
+from edgesched.trajectory.socp.problem import SocpParams, sense_vehicles
+from edgesched.trajectory.socp.stage import SocpTrajectory, UavPlanner
+
+log = structlog.get_logger(__name__)
+
+SCHEMAS = ("uav_sense", "uav_plan", "uav_moved")
+SENSE_SLACK_M = 1e-6      # the sense message holds a hair more than s_r; the agent's planner re-senses exactly
+
+
+def params_digest(params: SocpParams, masking: bool) -> str:
+    """16 hex digits identifying the SOCP an agent must solve (parameters + masking)."""
+    d = {**dataclasses.asdict(params), "masking": bool(masking)}
+    return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+# ====================================================================== messages (pure)
+def sense_messages(inp: TrajectoryInput, params: SocpParams, masking: bool, digest: str) -> list[dict[str, Any]]:
+    """The ``edgesched.UavSense`` message of every UAV of the slot, in sequence order."""
+    prev = np.asarray(inp.uav_pos, float)
+    veh = np.asarray(inp.vehicle_pos, float).reshape(-1, 2)
+    load = np.asarray(inp.size_mb, float)
+    vid = np.asarray(inp.vehicle_ids)
+    order = [int(u) for u in inp.uav_ids]
+    uavs = [{"id": order[i], "x": float(prev[i, 0]), "y": float(prev[i, 1]), "z": float(prev[i, 2])}
+            for i in range(len(order))]
+    out = []
+    for i, uid in enumerate(order):
+        idx = sense_vehicles(prev[i], veh, params.sensing_range + SENSE_SLACK_M) if veh.size else np.zeros(0, int)
+        out.append({"slot": int(inp.slot), "uav": uid, "seq": i, "order": order, "params": digest,
+                    "masking": bool(masking), "uavs": uavs,
+                    "vehicles": [{"id": int(vid[j]), "x": float(veh[j, 0]), "y": float(veh[j, 1]),
+                                  "size_mb": float(load[j])} for j in idx]})
+    return out
+
+
+def solve_uav(planner: UavPlanner, sense: dict[str, Any], moved: dict[int, dict[str, Any]], cfg: Config,
+              digest: str) -> dict[str, Any]:
+    """What agent K answers (``edgesched.UavPlan``) to its sense message once the moves of the
+    UAVs before it (``moved``: uav id → ``edgesched.UavMoved``) are known: the in-process
+    stage's step for UAV K (``SocpTrajectory.plan``), from the messages' numbers."""
+    t0 = time.perf_counter()
+    slot, uid, seq, order = int(sense["slot"]), int(sense["uav"]), int(sense["seq"]), list(sense["order"])
+    prev = {int(u["id"]): np.array([u["x"], u["y"], u["z"]], float) for u in sense["uavs"]}
+    own = prev[uid]
+    base = {"slot": slot, "uav": uid, "params": digest}
+    if sense["params"] != digest or seq >= len(order) or order[seq] != uid:
+        why = (f"SOCP parameters differ (daemon {sense['params']}, agent {digest}): start the agent with the "
+               f"daemon's --config / --set" if sense["params"] != digest else f"UAV {uid} is not at place {seq}")
+        return {**base, "x": float(own[0]), "y": float(own[1]), "z": float(own[2]), "covered": [], "fallback": True,
+                "reason": why, "error": why, "status": "error", "solve_ms": (time.perf_counter() - t0) * 1e3}
+    others = []
+    for j, other in enumerate(order):
+        if j == seq:
+            continue
+        if j < seq:
+            m = moved[int(other)]
+            others.append((float(m["x"]), float(m["y"])))
+        else:
+            others.append((float(prev[int(other)][0]), float(prev[int(other)][1])))
+    others_xy = np.array(others, float).reshape(-1, 2)
+    veh = sense["vehicles"]
+    vid = np.array([v["id"] for v in veh], np.int64)
+    vxy = np.array([[v["x"], v["y"]] for v in veh], float).reshape(-1, 2)
+    load = np.array([v["size_mb"] for v in veh], float)
+    masked = None
+    if sense["masking"]:
+        earlier = {int(c) for u in order[:seq] for c in moved[int(u)]["covered"]}
+        masked = np.array([int(i) in earlier for i in vid], bool)
+    plan = planner.plan(own, others_xy, vxy, load, masked)
+    pos = plan.pos
+    cov = coverage_mask(vxy, pos[None, :], cfg)[0] if vxy.size else np.zeros(0, bool)
+    sol = plan.solution
+    return {**base, "x": float(pos[0]), "y": float(pos[1]), "z": float(pos[2]),
+            "covered": sorted(int(i) for i in vid[cov]), "fallback": bool(plan.fallback), "reason": plan.reason,
+            "status": sol.status if sol else "error", "solver_ms": float(sol.solver_ms) if sol else 0.0,
+            "iterations": int(sol.iterations) if sol else 0, "sensed": int(plan.n_sensed),
+            "weighted": int(plan.n_weighted), "solve_ms": (time.perf_counter() - t0) * 1e3}
+
+
+# ====================================================================== the daemon's side
+class SocpDistributed:
+    """``--trajectory socp-distributed`` (see the module docstring).  Options as ``socp``
+    (``masking``, ``fixed_altitude``); the daemon attaches its Zenoh session with
+    :meth:`attach_bus` before the first slot."""
+
+    name = "socp-distributed"
+
+    def __init__(self, cfg: Config, masking: bool | None = None, fixed_altitude: float | None = None,
+                 **_: Any) -> None:
+        self.cfg = cfg
+        ref = SocpTrajectory(cfg, masking=masking, fixed_altitude=fixed_altitude)   # same checks, params, masking
+        self.params: SocpParams = ref.params
+        self.masking = ref.masking
+        self.digest = params_digest(self.params, self.masking)
+        self.uav_budget_s = cfg.distributed.uav_budget_ms / 1e3
+        self.slot_budget_s = cfg.distributed.slot_budget_ms / 1e3
+        self._cond = threading.Condition()
+        self._answers: dict[tuple[int, int], dict[str, Any]] = {}
+        self._alive: set[int] = set()
+        self._slot: int | None = None          # the slot being planned (answers for others are late)
+        self._session = self._keys = self._pubs = None
+        self._decl: list[Any] = []
+        self.counts: Counter[str] = Counter()
+        self.fallback_reasons: Counter[str] = Counter()
+        self.bus_ms: list[float] = []          # per slot: wall time − Σ agents' own solve time
+
+    # ------------------------------------------------------------------ bus
+    def attach_bus(self, session: Any, keys: Any) -> None:
+        """Declare the publishers, the answer subscriber and the agents' liveliness subscriber."""
+        from edgesched.io.bus import Publishers
+
+        self._session, self._keys, self._pubs = session, keys, Publishers(session)
+        self._decl.append(session.declare_subscriber(keys.plan_all, self._on_plan))
+        self._decl.append(session.liveliness().declare_subscriber(keys.alive_uav_all, self._on_alive, history=True))
+
+    def detach_bus(self) -> None:
+        for d in self._decl:
+            try:
+                d.undeclare()
+            except Exception:  # noqa: BLE001
+                pass
+        self._decl.clear()
+        if self._pubs is not None:
+            self._pubs.undeclare()
+        self._session = self._pubs = None
+
+    def _on_alive(self, sample: Any) -> None:
+        import zenoh
+
+        uid = self._keys.id_under(str(sample.key_expr), "alive/uav")
+        if uid is None:
+            return
+        with self._cond:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self._alive.add(uid)
+            else:
+                self._alive.discard(uid)
+            self._cond.notify_all()
+        log.info("uav_agent_" + ("up" if sample.kind == zenoh.SampleKind.PUT else "gone"), uav=uid)
+
+    def _on_plan(self, sample: Any) -> None:
+        from edgesched.io.bus import decode_sample
+        from edgesched.io.schemas import InputError
+
+        key = str(sample.key_expr)
+        uid = self._keys.id_under(key, "plan")
+        try:
+            msg = decode_sample(sample, "uav_plan", self.cfg.io.max_message_bytes, key)
+            if uid is None or msg["uav"] != uid:
+                raise InputError("unknown_id", f"answer for UAV {msg['uav']} on {key}", slot=msg["slot"], topic=key)
+        except InputError as exc:
+            with self._cond:
+                self.counts["invalid_answers"] += 1
+            log.warning("rejected", kind=exc.kind, key=key, error=str(exc))
+            return
+        except Exception as exc:  # noqa: BLE001 - never let a message kill the callback thread
+            with self._cond:
+                self.counts["invalid_answers"] += 1
+            log.warning("rejected", kind="bad_json", key=key, error=str(exc))
+            return
+        with self._cond:
+            if self._slot is None or msg["slot"] != self._slot or (msg["slot"], uid) in self._answers:
+                self.counts["late_answers"] += 1
+                return
+            self._answers[(msg["slot"], uid)] = msg
+            self._cond.notify_all()
+
+    def _wait(self, slot: int, uid: int, deadline: float) -> tuple[dict[str, Any] | None, str]:
+        with self._cond:
+            while True:
+                got = self._answers.pop((slot, uid), None)
+                if got is not None:
+                    return got, ""
+                if uid not in self._alive:
+                    return None, "no agent"
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return None, "timeout"
+                self._cond.wait(left)
+
+    # ------------------------------------------------------------------ the slot
+    def plan(self, inp: TrajectoryInput) -> TrajectoryResult:
+        if self._pubs is None:
+            raise StageError("socp-distributed needs the bus: run it in `edgesched serve --trajectory "
+                             "socp-distributed` with one `edgesched uav-agent --id K` per UAV")
+        t_slot = time.monotonic()
+        t_perf = time.perf_counter()
+        slot = int(inp.slot)
+        prev = np.asarray(inp.uav_pos, float)
+        veh = np.asarray(inp.vehicle_pos, float).reshape(-1, 2)
+        vid = np.asarray(inp.vehicle_ids)
+        order = [int(u) for u in inp.uav_ids]
+        with self._cond:
+            self._slot = slot
+            self._answers = {k: v for k, v in self._answers.items() if k[0] == slot}
+        for msg in sense_messages(inp, self.params, self.masking, self.digest):
+            self._pubs.put_obj(self._keys.sense(msg["uav"]), "uav_sense", msg)
+        pos = prev.copy()
+        masked = np.zeros(veh.shape[0], bool)
+        solve_ms, solver_ms, iters, status, reasons = [], [], [], [], {}
+        sensed, weighted, fallback_uavs, sources = [], [], [], []
+        agent_ms = 0.0
+        for i, uid in enumerate(order):
+            t0 = time.monotonic()
+            others = np.delete(pos, i, axis=0)[:, :2]
+            deadline = min(t0 + self.uav_budget_s, t_slot + self.slot_budget_s)
+            ans, why = self._wait(slot, uid, deadline)
+            source, reason = "agent", ""
+            if ans is not None and ans["params"] != self.digest:
+                why = f"agent's SOCP parameters {ans['params']} differ from the daemon's {self.digest}"
+            elif ans is not None and ans.get("error"):
+                why = f"agent error: {ans['error']}"
+            elif ans is not None:
+                cand = np.array([ans["x"], ans["y"], ans["z"]], float)
+                bad = check_move(cand, prev[i], others, self.params)
+                if bad:
+                    why = "agent answer unsafe: " + "; ".join(bad)
+                else:
+                    pos[i] = cand
+                    agent_ms += float(ans.get("solve_ms", 0.0))
+                    if ans["fallback"]:
+                        source, reason = "agent-fallback", str(ans.get("reason", ""))
+            if why:
+                cat = why.split(":")[0]
+                self.counts["daemon_fallbacks"] += 1
+                self.fallback_reasons[cat] += 1
+                p, safe = safe_fallback(prev[i], others, self.params)
+                pos[i] = p
+                source, reason = "daemon-fallback", why if safe else why + "; fallback position unsafe too"
+                log.warning("trajectory_fallback", slot=slot, uav=uid, reason=reason, backend="distributed")
+            else:
+                self.counts["answers"] += 1
+            cov = coverage_mask(veh, pos[i:i + 1], self.cfg)[0] if veh.size else np.zeros(0, bool)
+            if self.masking:
+                masked |= cov
+            self._pubs.put_obj(self._keys.moved(uid), "uav_moved",
+                               {"slot": slot, "uav": uid, "x": float(pos[i, 0]), "y": float(pos[i, 1]),
+                                "z": float(pos[i, 2]), "covered": sorted(int(v) for v in vid[cov]), "source": source,
+                                "reason": reason})
+            solve_ms.append((time.monotonic() - t0) * 1e3)
+            a = ans or {}
+            solver_ms.append(float(a.get("solver_ms", 0.0)) if source != "daemon-fallback" else 0.0)
+            iters.append(int(a.get("iterations", 0)) if source != "daemon-fallback" else 0)
+            status.append(str(a.get("status", "")) if source != "daemon-fallback" else "daemon-fallback")
+            sensed.append(int(a.get("sensed", 0)))
+            weighted.append(int(a.get("weighted", 0)))
+            sources.append(source)
+            if source != "agent":
+                fallback_uavs.append(i)
+                reasons[uid] = reason
+        with self._cond:
+            self.counts["late_answers"] += len(self._answers)     # came after the UAV's turn was over
+            self._answers.clear()
+            self._slot = None
+        self.counts["slots"] += 1
+        wall_ms = (time.perf_counter() - t_perf) * 1e3
+        self.bus_ms.append(wall_ms - agent_ms)
+        covered = claim_coverage(veh, pos, self.cfg)
+        info = {"backend": "distributed", "masking": self.masking, "solver_ms": solver_ms, "iterations": iters,
+                "status": status, "sensed": sensed, "weighted": weighted,
+                "double_covered": double_coverage(coverage_mask(veh, pos, self.cfg)), "fallback_uavs": fallback_uavs,
+                "fallback_reasons": reasons, "sources": sources, "wall_ms": wall_ms, "agent_solve_ms": agent_ms}
+        return TrajectoryResult(pos=pos, covered=covered, fallbacks=len(fallback_uavs), solve_ms=solve_ms, info=info)
+
+    # ------------------------------------------------------------------ reports
+    def summary(self) -> dict[str, Any]:
+        with self._cond:
+            bus = np.asarray(self.bus_ms, float)
+            return {"distributed": {
+                "slots": int(self.counts["slots"]), "answers": int(self.counts["answers"]),
+                "daemon_fallbacks": int(self.counts["daemon_fallbacks"]),
+                "fallback_reasons": dict(sorted(self.fallback_reasons.items())),
+                "late_answers": int(self.counts["late_answers"]), "invalid_answers": int(self.counts["invalid_answers"]),
+                "agents_alive": sorted(self._alive),
+                "bus_overhead_ms": ({"p50": float(np.percentile(bus, 50)), "p99": float(np.percentile(bus, 99)),
+                                     "n": int(bus.size)} if bus.size else None)}}
+
+    def model_info(self) -> dict[str, Any]:
+        return {"mode": "distributed", "params": self.digest, "uav_budget_ms": self.cfg.distributed.uav_budget_ms,
+                "slot_budget_ms": self.cfg.distributed.slot_budget_ms}
