@@ -264,3 +264,35 @@ def test_malformed_and_stray_answers_are_counted(procs, tmp_path):
     cmds.close()
     d = json.loads((tmp_path / "serve.json").read_text())["distributed"]
     assert d["invalid_answers"] == len(junk) and d["answers"] == 5 * n and d["daemon_fallbacks"] == 0
+
+
+def test_agent_logic_handles_out_of_order_and_bad_messages():
+    from edgesched.apps.uav_agent import UavAgent
+    from edgesched.io.schemas import InputError
+
+    cfg = Config()
+    keys = Keys()
+    sc = synthetic_scenario(cfg, 1, seed=5)
+    s = sc.slots[0]
+    inp = TrajectoryInput(0, sc.uav_ids, sc.uav_pos0, s.vehicle_ids, s.vehicle_pos, s.size_mb)
+    a0, a1 = UavAgent(cfg, 0), UavAgent(cfg, 1)
+    msgs = {m["uav"]: m for m in sense_messages(inp, a0.planner.params, True, a0.digest)}
+    p0 = a0.handle("uav_sense", msgs[0], keys.sense(0))                 # the first UAV needs no move
+    assert p0 is not None and p0["uav"] == 0 and not p0.get("error")
+    cov = coverage_mask(s.vehicle_pos, np.array([[p0["x"], p0["y"], p0["z"]]]), cfg)[0]
+    mv = {"uav": 0, "x": p0["x"], "y": p0["y"], "z": p0["z"], "covered": [int(v) for v in s.vehicle_ids[cov]]}
+    moved0 = parse_message("uav_moved", dumps({**mv, "slot": 0, "source": "agent", "reason": "", "chain": [mv]}))
+    assert a1.handle("uav_moved", moved0, keys.moved(0)) is None        # the move before the sense: kept
+    p1 = a1.handle("uav_sense", msgs[1], keys.sense(1))
+    assert p1 is not None and p1["uav"] == 1 and p1["slot"] == 0
+    assert a1.handle("uav_sense", msgs[1], keys.sense(1)) is None       # a slot is answered once
+    assert a1.handle("uav_sense", {**msgs[2], "slot": 1}, keys.sense(1)) is None   # UAV 2's message on UAV 1's key
+    assert a1.stats.errors["unknown_id"] == 1
+    assert a1.handle("uav_moved", {**moved0, "slot": 1}, keys.moved(3)) is None    # key and payload disagree
+    assert a1.stats.errors["unknown_id"] == 2
+    a1.handle("error", InputError("bad_json", "x"), keys.moved(0))
+    assert a1.stats.errors["bad_json"] == 1
+    # a moved chain that misses an earlier UAV does not let UAV 2 plan
+    a2 = UavAgent(cfg, 2)
+    assert a2.handle("uav_moved", {**moved0, "uav": 1, "chain": [{**mv, "uav": 1}]}, keys.moved(1)) is None
+    assert a2.handle("uav_sense", msgs[2], keys.sense(2)) is None

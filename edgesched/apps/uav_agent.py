@@ -17,7 +17,6 @@ slots.
 
 from __future__ import annotations
 
-import queue
 import threading
 from collections import Counter
 from dataclasses import dataclass, field
@@ -28,7 +27,7 @@ import structlog
 from edgesched.core.config import Config
 from edgesched.io.bus import BusOptions, Keys, Publishers, decode_sample, open_session
 from edgesched.io.schemas import InputError
-from edgesched.trajectory.distributed import params_digest, solve_uav
+from edgesched.trajectory.distributed import moves_before, params_digest, solve_uav
 from edgesched.trajectory.socp.stage import SocpTrajectory
 
 log = structlog.get_logger("edgesched.uav_agent")
@@ -47,7 +46,12 @@ class AgentStats:
 
 
 class UavAgent:
-    """One UAV's planner on the bus; ``run()`` blocks until ``stop`` is set."""
+    """One UAV's planner on the bus; ``run()`` blocks until ``stop`` is set.
+
+    Messages are handled in Zenoh's callback thread under one lock (no hand-off to another
+    thread: each hop of the sequence costs one wake-up less).  The agent listens to
+    ``moved/*`` until its first sense message names its predecessor in the sequence, then
+    to the predecessor's ``moved/<J>`` only (its chain holds every earlier UAV's move)."""
 
     def __init__(self, cfg: Config, uav_id: int, bus: BusOptions | None = None, masking: bool | None = None,
                  fixed_altitude: float | None = None) -> None:
@@ -61,12 +65,18 @@ class UavAgent:
         self.keep = int(cfg.distributed.keep_slots)
         self.stop = threading.Event()
         self.stats = AgentStats()
-        self._rx: queue.Queue = queue.Queue()
+        self._lock = threading.Lock()
         self._sense: dict[int, dict[str, Any]] = {}
-        self._moved: dict[int, dict[int, dict[str, Any]]] = {}
+        self._moved: dict[int, dict[int, dict[str, Any]]] = {}   # slot → uav → moved message
         self._done: set[int] = set()
+        self._newest = -1
+        self._session: Any = None
+        self._pubs: Publishers | None = None
+        self._moved_sub: Any = None
+        self._moved_key: str | None = None
+        self._want_key: str | None = None
 
-    # ---------------------------------------------------------------- callbacks (parse, validate, enqueue)
+    # ---------------------------------------------------------------- callbacks (parse, validate, handle)
     def _callback(self, schema: str) -> Callable[[Any], None]:
         max_bytes = self.cfg.io.max_message_bytes
 
@@ -75,24 +85,37 @@ class UavAgent:
             try:
                 msg = decode_sample(sample, schema, max_bytes, key)
             except InputError as exc:
-                self._rx.put(("error", exc, key))
-                return
+                item: tuple = ("error", exc, key)
             except Exception as exc:  # noqa: BLE001 - never let a message kill the callback thread
-                self._rx.put(("error", InputError("bad_json", f"undecodable sample: {exc}", topic=key), key))
-                return
-            self._rx.put((schema, msg, key))
+                item = ("error", InputError("bad_json", f"undecodable sample: {exc}", topic=key), key)
+            else:
+                item = (schema, msg, key)
+            with self._lock:
+                plan = self.handle(*item)
+                if plan is not None and self._pubs is not None:
+                    self._publish(plan)
         return cb
 
-    # ---------------------------------------------------------------- the loop
+    def _publish(self, plan: dict[str, Any]) -> None:
+        assert self._pubs is not None
+        self._pubs.put_obj(self.keys.plan(self.uav_id), "uav_plan", plan)
+        self.stats.plans += 1
+        self.stats.fallbacks += int(plan["fallback"])
+        self.stats.solve_ms.append(float(plan.get("solve_ms", 0.0)))
+        if plan["fallback"]:
+            log.warning("trajectory_fallback", slot=plan["slot"], uav=self.uav_id, reason=plan.get("reason"))
+
+    # ---------------------------------------------------------------- the logic (no Zenoh)
     def handle(self, kind: str, msg: Any, key: str) -> dict[str, Any] | None:
-        """One received item; returns the plan to publish when this slot became solvable."""
+        """One received item; returns the plan to publish when its slot became solvable."""
         if kind == "error":
             self.stats.errors[msg.kind] += 1
             log.warning("rejected", kind=msg.kind, key=key, error=str(msg))
             return None
         slot = int(msg["slot"])
-        newest = max([*self._sense, *self._moved, slot])
-        if slot < newest - self.keep or slot in self._done:
+        self._newest = max(self._newest, slot)
+        old = self._newest - self.keep
+        if slot < old or slot in self._done:
             return None
         if kind == "uav_sense":
             if msg["uav"] != self.uav_id or self.keys.sense(self.uav_id) != key:
@@ -100,63 +123,73 @@ class UavAgent:
                 log.warning("rejected", kind="unknown_id", key=key, error=f"sense message for UAV {msg['uav']}")
                 return None
             self._sense[slot] = msg
+            seq = int(msg["seq"])
+            self._want_key = self.keys.moved(msg["order"][seq - 1]) if 0 < seq < len(msg["order"]) else ""
         else:
             uid = self.keys.id_under(key, "moved")
             if uid is None or uid != msg["uav"]:
                 self.stats.errors["unknown_id"] += 1
                 return None
             self._moved.setdefault(slot, {})[uid] = msg
-        for s in [s for s in self._sense if s < newest - self.keep]:
-            del self._sense[s]
-        for s in [s for s in self._moved if s < newest - self.keep]:
-            del self._moved[s]
-        self._done = {s for s in self._done if s >= newest - self.keep}
+        for d in (self._sense, self._moved):
+            for s in [s for s in d if s < old]:
+                del d[s]
+        self._done = {s for s in self._done if s >= old}
         sense = self._sense.get(slot)
         if sense is None:
             return None
         seq = int(sense["seq"])
-        before = [int(u) for u in sense["order"][:seq]]
-        got = self._moved.get(slot, {})
-        if any(u not in got for u in before):
+        pred = self._moved.get(slot, {}).get(int(sense["order"][seq - 1])) if seq > 0 else None
+        before = moves_before(sense, pred)
+        if before is None:
             return None
-        plan = solve_uav(self.planner, sense, got, self.cfg, self.digest)
+        plan = solve_uav(self.planner, sense, before, self.cfg, self.digest)
         self._done.add(slot)
-        del self._sense[slot]
+        self._sense.pop(slot, None)
+        self._moved.pop(slot, None)
         return plan
 
+    # ---------------------------------------------------------------- subscriptions
+    def _follow(self) -> None:
+        """Listen to the predecessor's moved key once it is known (declare, then undeclare);
+        ``moved/*`` until then, nothing for the first UAV of the sequence."""
+        want = self.keys.moved_all if self._want_key is None else self._want_key
+        if want == self._moved_key:
+            return
+        new = self._session.declare_subscriber(want, self._callback("uav_moved")) if want else None
+        old, self._moved_sub, self._moved_key = self._moved_sub, new, want
+        if old is not None:
+            try:
+                old.undeclare()
+            except Exception:  # noqa: BLE001
+                pass
+
     def run(self, on_ready: Callable[[], None] | None = None) -> AgentStats:
-        session = open_session(self.bus, self.cfg.bus, "tool")
+        session = self._session = open_session(self.bus, self.cfg.bus, "tool")
         decl: list[Any] = []
         try:
-            pubs = Publishers(session)
-            pubs.declare(self.keys.plan(self.uav_id), "uav_plan")
+            self._pubs = Publishers(session)
+            self._pubs.declare(self.keys.plan(self.uav_id), "uav_plan")
+            self._follow()
             decl.append(session.declare_subscriber(self.keys.sense(self.uav_id), self._callback("uav_sense")))
-            decl.append(session.declare_subscriber(self.keys.moved_all, self._callback("uav_moved")))
             decl.append(session.liveliness().declare_token(self.keys.alive_uav(self.uav_id)))
             log.info("ready", uav=self.uav_id, key_base=self.keys.base, params=self.digest)
             if on_ready:
                 on_ready()
-            while not self.stop.is_set():
-                try:
-                    item = self._rx.get(timeout=0.1)
-                except queue.Empty:
-                    continue
-                plan = self.handle(*item)
-                if plan is None:
-                    continue
-                pubs.put_obj(self.keys.plan(self.uav_id), "uav_plan", plan)
-                self.stats.plans += 1
-                self.stats.fallbacks += int(plan["fallback"])
-                self.stats.solve_ms.append(float(plan.get("solve_ms", 0.0)))
-                if plan["fallback"]:
-                    log.warning("trajectory_fallback", slot=plan["slot"], uav=self.uav_id, reason=plan.get("reason"))
+            while not self.stop.wait(0.05):
+                with self._lock:
+                    want = self._want_key
+                if want is not None and want != self._moved_key:
+                    self._follow()
             return self.stats
         finally:
-            for d in reversed(decl):
+            for d in [*reversed(decl), self._moved_sub]:
                 try:
-                    d.undeclare()
+                    if d is not None:
+                        d.undeclare()
                 except Exception:  # noqa: BLE001
                     pass
+            self._pubs = None
             try:
                 session.close()
             except Exception:  # noqa: BLE001

@@ -15,9 +15,11 @@ Per slot the daemon (this policy, attached to the daemon's session by ``attach_b
    late, invalid or unsafe answer makes the UAV take the safe hover of
    ``trajectory.safety.safe_fallback`` instead, counted by reason;
 4. publishes the accepted move on ``<base>/moved/<K>`` (``edgesched.UavMoved``): the
-   position and the ids of every vehicle of the slot inside its disc.  The UAVs after K in
-   the sequence plan from these: they mask K's covered vehicles and keep d_min from K's new
-   position, exactly as the in-process ``socp`` stage does.
+   position and the ids of every vehicle of the slot inside its disc, with the same for
+   every UAV before K (``chain``), so the next UAV in the sequence needs this one message.
+   The UAVs after K plan from these: they mask the covered vehicles and keep d_min from the
+   new positions, exactly as the in-process ``socp`` stage does.  (The last UAV's move is
+   not published: no agent waits for it; the commands are on ``assign/uav/<K>``.)
 
 An agent (:func:`solve_uav`) plans with the same ``UavPlanner`` / ``SocpParams`` as the
 in-process stage (``trajectory.socp.stage``), from the same numbers (JSON keeps a float
@@ -78,10 +80,22 @@ def sense_messages(inp: TrajectoryInput, params: SocpParams, masking: bool, dige
     return out
 
 
+def moves_before(sense: dict[str, Any], moved: dict[str, Any] | None) -> dict[int, dict[str, Any]] | None:
+    """uav id → accepted move of every UAV before this one (from the predecessor's
+    ``edgesched.UavMoved`` chain), or None while that message is missing or incomplete."""
+    seq, order = int(sense["seq"]), [int(u) for u in sense["order"]]
+    if seq == 0:
+        return {}
+    if moved is None or int(moved["uav"]) != order[seq - 1]:
+        return None
+    got = {int(m["uav"]): m for m in moved["chain"]}
+    return got if all(u in got for u in order[:seq]) else None
+
+
 def solve_uav(planner: UavPlanner, sense: dict[str, Any], moved: dict[int, dict[str, Any]], cfg: Config,
               digest: str) -> dict[str, Any]:
     """What agent K answers (``edgesched.UavPlan``) to its sense message once the moves of the
-    UAVs before it (``moved``: uav id → ``edgesched.UavMoved``) are known: the in-process
+    UAVs before it (``moved``: uav id → {x, y, z, covered}) are known: the in-process
     stage's step for UAV K (``SocpTrajectory.plan``), from the messages' numbers."""
     t0 = time.perf_counter()
     slot, uid, seq, order = int(sense["slot"]), int(sense["uav"]), int(sense["seq"]), list(sense["order"])
@@ -244,6 +258,7 @@ class SocpDistributed:
         masked = np.zeros(veh.shape[0], bool)
         solve_ms, solver_ms, iters, status, reasons = [], [], [], [], {}
         sensed, weighted, fallback_uavs, sources = [], [], [], []
+        chain: list[dict[str, Any]] = []
         agent_ms = 0.0
         for i, uid in enumerate(order):
             t0 = time.monotonic()
@@ -278,10 +293,12 @@ class SocpDistributed:
             cov = coverage_mask(veh, pos[i:i + 1], self.cfg)[0] if veh.size else np.zeros(0, bool)
             if self.masking:
                 masked |= cov
-            self._pubs.put_obj(self._keys.moved(uid), "uav_moved",
-                               {"slot": slot, "uav": uid, "x": float(pos[i, 0]), "y": float(pos[i, 1]),
-                                "z": float(pos[i, 2]), "covered": sorted(int(v) for v in vid[cov]), "source": source,
-                                "reason": reason})
+            mv = {"uav": uid, "x": float(pos[i, 0]), "y": float(pos[i, 1]), "z": float(pos[i, 2]),
+                  "covered": [int(v) for v in vid[cov]]}
+            chain.append(mv)
+            if i + 1 < len(order):        # the last UAV's move is of use to nobody on the bus
+                self._pubs.put_obj(self._keys.moved(uid), "uav_moved",
+                                   {**mv, "slot": slot, "source": source, "reason": reason, "chain": chain})
             solve_ms.append((time.monotonic() - t0) * 1e3)
             a = ans or {}
             solver_ms.append(float(a.get("solver_ms", 0.0)) if source != "daemon-fallback" else 0.0)
