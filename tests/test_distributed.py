@@ -52,13 +52,18 @@ def sets(extra: tuple[str, ...] = ()) -> list[str]:
 
 
 # ------------------------------------------------------------------ pure parts
-def test_agent_steps_equal_the_in_process_stage():
+SENSING = ["local", "cell"] if hasattr(Config().socp, "sensing") else [None]   # socp.sensing, once it exists
+
+
+@pytest.mark.parametrize("sensing", SENSING)
+def test_agent_steps_equal_the_in_process_stage(sensing):
     """sense_messages + solve_uav (each agent on its own planner) == SocpTrajectory.plan."""
-    cfg = Config()
+    cfg = Config() if sensing is None else load(None, [f"socp.sensing={sensing!r}"])
     sc = synthetic_scenario(cfg, 6, seed=7)
     ref = SocpTrajectory(cfg)
     dist = SocpDistributed(cfg)
     agents = {int(u): SocpTrajectory(cfg).planner(int(u)) for u in sc.uav_ids}
+    assert params_digest(ref.params, ref.masking) == dist.digest
     digest = params_digest(ref.params, ref.masking)
     pos = sc.uav_pos0.copy()
     for s in sc.slots:

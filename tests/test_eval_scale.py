@@ -11,6 +11,7 @@ import os
 
 import pytest
 from click.testing import CliRunner
+from helpers import free_tcp_port
 
 from edgesched.cli import main
 from edgesched.eval.backends import FAIL_ONCE_ENV
@@ -130,8 +131,10 @@ def test_fleet_dimensions(local, tmp_path):
     assert (out / "fleet_scaling.png").is_file()
 
 
-def test_bad_backend_arguments():
+def test_bad_backend_arguments(tmp_path):
     r = run(GRID + ["-o", os.devnull + "x", "--address", "127.0.0.1:1"])
     assert r.exit_code == 2 and "--address needs --backend ray" in r.output
+    r = run(GRID + ["-o", str(tmp_path / "x"), "--backend", "ray", "--address", f"127.0.0.1:{free_tcp_port()}"])
+    assert r.exit_code == 2 and "no Ray head answers there" in r.output       # at once, not after Ray's retries
     r = run(GRID + ["-o", os.devnull + "x", "--vehicles", "0"])
     assert r.exit_code == 2 and "--vehicles" in r.output

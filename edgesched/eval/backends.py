@@ -28,6 +28,7 @@ import concurrent.futures as cf
 import hashlib
 import multiprocessing as mp
 import os
+import socket
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -231,9 +232,26 @@ def ray_init_kwargs(cfg: Any, address: str | None, jobs: int | None) -> dict[str
     return kw
 
 
+def probe_address(address: str, timeout_s: float = 5.0) -> None:
+    """Fail fast when nothing listens at a ``HOST:PORT`` address (Ray itself retries for
+    minutes); ``auto`` and ``ray://`` addresses are left to Ray."""
+    from edgesched.eval.methods import EvalError
+
+    if address == "auto" or "://" in address:
+        return
+    host, _, port = address.rpartition(":")
+    try:
+        socket.create_connection((host.strip("[]") or "127.0.0.1", int(port)), timeout=timeout_s).close()
+    except (OSError, ValueError) as exc:
+        raise EvalError(f"--address {address}: no Ray head answers there ({exc}); start one with "
+                        f"`ray start --head --port PORT`, or leave --address out to start Ray in this process") from None
+
+
 def run_ray(tasks: Sequence[Task], cfg: Any, address: str | None, jobs: int | None,
             on_outcome: Callable[[Outcome], None], log_level: str | None, fail_once: frozenset[str]) -> RunReport:
     """One Ray task per :class:`Task`, results handled in completion order (``ray.wait``)."""
+    if address:
+        probe_address(address)
     ray = import_ray(local=not address)
     started = False
     if not ray.is_initialized():

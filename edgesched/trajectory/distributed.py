@@ -61,6 +61,18 @@ def params_digest(params: SocpParams, masking: bool) -> str:
 
 
 # ====================================================================== messages (pure)
+def agent_view(params: SocpParams, own_prev: np.ndarray, vehicle_xy: np.ndarray) -> np.ndarray:
+    """Indices (ascending) of the vehicles a UAV's sense message holds: every vehicle its
+    planner can look at — those within s_r (a hair more: the agent's planner re-senses
+    exactly, on the same numbers), or all of them when the SOCP senses the whole cell
+    (``socp.sensing = cell``, when the parameters have it)."""
+    if not vehicle_xy.size:
+        return np.zeros(0, np.int64)
+    if getattr(params, "sensing", "local") == "cell":
+        return np.arange(vehicle_xy.shape[0])
+    return sense_vehicles(own_prev, vehicle_xy, params.sensing_range + SENSE_SLACK_M)
+
+
 def sense_messages(inp: TrajectoryInput, params: SocpParams, masking: bool, digest: str) -> list[dict[str, Any]]:
     """The ``edgesched.UavSense`` message of every UAV of the slot, in sequence order."""
     prev = np.asarray(inp.uav_pos, float)
@@ -72,7 +84,7 @@ def sense_messages(inp: TrajectoryInput, params: SocpParams, masking: bool, dige
             for i in range(len(order))]
     out = []
     for i, uid in enumerate(order):
-        idx = sense_vehicles(prev[i], veh, params.sensing_range + SENSE_SLACK_M) if veh.size else np.zeros(0, int)
+        idx = agent_view(params, prev[i], veh)
         out.append({"slot": int(inp.slot), "uav": uid, "seq": i, "order": order, "params": digest,
                     "masking": bool(masking), "uavs": uavs,
                     "vehicles": [{"id": int(vid[j]), "x": float(veh[j, 0]), "y": float(veh[j, 1]),
