@@ -360,6 +360,10 @@ class EvalConfig:
     alloc_max_vehicles: int = c(20, IMPL, "", "vehicles with a task shown in the allocation views")
     max_retries: int = c(2, IMPL + ": a cell is deterministic, so a retry only repeats work after a crash", "",
                          "a failed cell is run again up to this many times (--backend local and ray)", hashed=False)
+    worker_threads: int = c(1, IMPL + ": measured, 2 workers on 2 cores ran 1.9x slower with multi-threaded BLAS "
+                            "(benchmarks/eval_backends.py)", "",
+                            "OMP/OpenBLAS/MKL threads of each worker process (--jobs > 1, Ray), unless the "
+                            "environment sets them", lo=1, hashed=False)
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ the workers need no shared file system for their inputs.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import hashlib
 import multiprocessing as mp
 import os
@@ -33,10 +34,33 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 FAIL_ONCE_ENV = "EDGESCHED_EVAL_FAIL_ONCE"
 BACKENDS = ("local", "ray")
+THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def worker_env(threads: int) -> dict[str, str]:
+    """The thread limits a worker process starts with (``eval.worker_threads``): several
+    workers with multi-threaded BLAS on few cores spin against each other.  A value the
+    environment already sets is kept."""
+    return {k: os.environ.get(k, str(int(threads))) for k in THREAD_ENV}
+
+
+@contextlib.contextmanager
+def child_env(env: dict[str, str]) -> Iterator[None]:
+    """``env`` in os.environ while worker processes are started (they inherit it), then restored."""
+    old = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 class InjectedFailure(RuntimeError):
@@ -108,7 +132,7 @@ def _error_text(exc: BaseException) -> str:
 # ====================================================================== local
 def run_local(tasks: Sequence[Task], jobs: int, max_retries: int, on_outcome: Callable[[Outcome], None],
               log_level: str | None, fail_once: frozenset[str],
-              on_retry: Callable[[Task, int, str], None] | None = None) -> RunReport:
+              on_retry: Callable[[Task, int, str], None] | None = None, threads: int = 1) -> RunReport:
     """In this process (``jobs`` = 1) or in ``jobs`` spawned worker processes."""
     rep = RunReport()
     attempts = {t.key: 0 for t in tasks}
@@ -135,8 +159,9 @@ def run_local(tasks: Sequence[Task], jobs: int, max_retries: int, on_outcome: Ca
         return rep
     from edgesched.eval.cells import configure_logs
 
-    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"), initializer=configure_logs,
-                                initargs=(log_level,)) as pool:
+    with child_env(worker_env(threads)), cf.ProcessPoolExecutor(
+            max_workers=jobs, mp_context=mp.get_context("spawn"), initializer=configure_logs,
+            initargs=(log_level,)) as pool:
         def submit(t: Task) -> cf.Future:
             attempts[t.key] += 1
             return pool.submit(execute, t, attempts[t.key], fail_once, log_level)
@@ -223,7 +248,8 @@ def ray_task(task: Task, trace_ref: list, fail_once: frozenset[str], counter: An
 def ray_init_kwargs(cfg: Any, address: str | None, jobs: int | None) -> dict[str, Any]:
     import logging
 
-    kw: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.WARNING, "include_dashboard": False}
+    kw: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.WARNING, "include_dashboard": False,
+                          "runtime_env": {"env_vars": worker_env(int(cfg.eval.worker_threads))}}
     if address:
         kw["address"] = address
         return kw

@@ -230,7 +230,8 @@ def run_eval(cfg: Config, methods: dict[str, StageChoice], loads: Sequence[float
         rep = run_ray(todo, cfg, address, jobs, on_outcome, log_level, fail_once)
     else:
         rep = run_local(todo, jobs or 1, int(cfg.eval.max_retries), on_outcome, log_level, fail_once,
-                        on_retry=(lambda t, a, e: on_retry(t.key, a, e)) if on_retry else None)
+                        on_retry=(lambda t, a, e: on_retry(t.key, a, e)) if on_retry else None,
+                        threads=int(cfg.eval.worker_threads))
 
     rows = write_rows()
     retried = {k: n for k, n in sorted(attempts.items()) if n > 1}
