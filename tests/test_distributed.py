@@ -301,3 +301,22 @@ def test_agent_logic_handles_out_of_order_and_bad_messages():
     a2 = UavAgent(cfg, 2)
     assert a2.handle("uav_moved", {**moved0, "uav": 1, "chain": [{**mv, "uav": 1}]}, keys.moved(1)) is None
     assert a2.handle("uav_sense", msgs[2], keys.sense(2)) is None
+
+
+def test_keys_and_recorded_topics_of_the_distributed_trajectory():
+    from edgesched.io.bus import topic_for_key
+    from edgesched.io.schemas import load_schema, schema_title
+
+    k = Keys()
+    assert (k.sense(3), k.plan(3), k.moved(3), k.alive_uav(3)) == (
+        "edgesched/cell0/sense/3", "edgesched/cell0/plan/3", "edgesched/cell0/moved/3", "edgesched/cell0/alive/uav/3")
+    assert k.id_under(k.plan(12), "plan") == 12 and k.id_under(k.moved(1), "plan") is None
+    assert k.id_under(k.alive_uav(4), "alive/uav") == 4
+    assert topic_for_key(k.sense(3), k) == ("uav_sense", "uav_sense")
+    assert topic_for_key(k.plan(0), k) == ("uav_plan", "uav_plan")
+    assert topic_for_key("edgesched/cell9/moved/2", k) == ("edgesched/cell9/moved/2", "uav_moved")
+    assert topic_for_key(k.alive_uav(3), k) is None
+    for name, title in (("uav_sense", "edgesched.UavSense"), ("uav_plan", "edgesched.UavPlan"),
+                        ("uav_moved", "edgesched.UavMoved")):
+        s = load_schema(name)
+        assert s["$id"] == f"urn:edgesched:schema:{name}:v1" and schema_title(name) == title

@@ -148,7 +148,7 @@ def run_eval(cfg: Config, methods: dict[str, StageChoice], loads: Sequence[float
     after each one (in completion order); ``on_retry(key, attempt, error)`` when a local
     attempt failed and is run again.  Raises :class:`EvalFailed` (after writing what
     finished) when a cell failed every attempt."""
-    from edgesched.eval.backends import BACKENDS, Task, fail_once_keys, run_local, run_ray
+    from edgesched.eval.backends import BACKENDS, RunReport, Task, fail_once_keys, run_local, run_ray
 
     t_start = time.perf_counter()
     if slots < 1:
@@ -226,7 +226,9 @@ def run_eval(cfg: Config, methods: dict[str, StageChoice], loads: Sequence[float
 
     configure_logs(log_level)
     fail_once = fail_once_keys()
-    if backend == "ray":
+    if not todo:
+        rep = RunReport()
+    elif backend == "ray":
         rep = run_ray(todo, cfg, address, jobs, on_outcome, log_level, fail_once)
     else:
         rep = run_local(todo, jobs or 1, int(cfg.eval.max_retries), on_outcome, log_level, fail_once,
