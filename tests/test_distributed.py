@@ -304,6 +304,8 @@ def test_agent_logic_handles_out_of_order_and_bad_messages():
 
 
 def test_keys_and_recorded_topics_of_the_distributed_trajectory():
+    from jsonschema import Draft202012Validator
+
     from edgesched.io.bus import topic_for_key
     from edgesched.io.schemas import load_schema, schema_title
 
@@ -319,4 +321,5 @@ def test_keys_and_recorded_topics_of_the_distributed_trajectory():
     for name, title in (("uav_sense", "edgesched.UavSense"), ("uav_plan", "edgesched.UavPlan"),
                         ("uav_moved", "edgesched.UavMoved")):
         s = load_schema(name)
+        Draft202012Validator.check_schema(s)
         assert s["$id"] == f"urn:edgesched:schema:{name}:v1" and schema_title(name) == title
