@@ -35,6 +35,7 @@ import json
 import threading
 import time
 from collections import Counter
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -149,10 +150,38 @@ def solve_uav(planner: UavPlanner, sense: dict[str, Any], moved: dict[int, dict[
 
 
 # ====================================================================== the daemon's side
+@dataclass
+class _SlotRun:
+    """The slot being planned: whose turn it is and what was decided so far."""
+    slot: int
+    order: list[int]
+    prev: np.ndarray
+    veh: np.ndarray
+    vid: np.ndarray
+    pos: np.ndarray
+    masked: np.ndarray
+    t_slot: float
+    i: int = 0                              # whose turn (index into order)
+    t_turn: float = 0.0                     # monotonic start of the current turn
+    chain: list[dict[str, Any]] = field(default_factory=list)
+    rec: list[dict[str, Any]] = field(default_factory=list)   # per UAV: source, reason, answer, ms
+    agent_ms: float = 0.0
+    early: dict[int, dict[str, Any]] = field(default_factory=dict)   # answers before their turn
+
+    @property
+    def done(self) -> bool:
+        return self.i >= len(self.order)
+
+
 class SocpDistributed:
     """``--trajectory socp-distributed`` (see the module docstring).  Options as ``socp``
     (``masking``, ``fixed_altitude``); the daemon attaches its Zenoh session with
-    :meth:`attach_bus` before the first slot."""
+    :meth:`attach_bus` before the first slot.
+
+    Event-driven: an answer is checked and the next UAV's ``moved`` published in Zenoh's
+    callback thread the moment it arrives (no hand-off to the slot thread on the critical
+    path); the slot thread only starts the slot, applies the budgets and fallbacks for
+    agents that are absent or silent, and collects the result."""
 
     name = "socp-distributed"
 
@@ -166,9 +195,8 @@ class SocpDistributed:
         self.uav_budget_s = cfg.distributed.uav_budget_ms / 1e3
         self.slot_budget_s = cfg.distributed.slot_budget_ms / 1e3
         self._cond = threading.Condition()
-        self._answers: dict[tuple[int, int], dict[str, Any]] = {}
         self._alive: set[int] = set()
-        self._slot: int | None = None          # the slot being planned (answers for others are late)
+        self._run: _SlotRun | None = None
         self._session = self._keys = self._pubs = None
         self._decl: list[Any] = []
         self.counts: Counter[str] = Counter()
@@ -230,110 +258,127 @@ class SocpDistributed:
             log.warning("rejected", kind="bad_json", key=key, error=str(exc))
             return
         with self._cond:
-            if self._slot is None or msg["slot"] != self._slot or (msg["slot"], uid) in self._answers:
+            run = self._run
+            if run is None or msg["slot"] != run.slot or uid not in run.order[run.i:] or uid in run.early:
                 self.counts["late_answers"] += 1
                 return
-            self._answers[(msg["slot"], uid)] = msg
-            self._cond.notify_all()
+            if uid != run.order[run.i]:
+                run.early[uid] = msg                # cannot normally happen: kept for its turn
+                return
+            try:
+                self._decide(run, msg, "")
+                self._advance(run)
+            finally:
+                self._cond.notify_all()
 
-    def _wait(self, slot: int, uid: int, deadline: float) -> tuple[dict[str, Any] | None, str]:
-        with self._cond:
-            while True:
-                got = self._answers.pop((slot, uid), None)
-                if got is not None:
-                    return got, ""
-                if uid not in self._alive:
-                    return None, "no agent"
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    return None, "timeout"
-                self._cond.wait(left)
+    # ------------------------------------------------------------------ one UAV's turn (under the lock)
+    def _decide(self, run: _SlotRun, ans: dict[str, Any] | None, why: str) -> None:
+        """Accept the answer of the UAV whose turn it is, or hover it safely (``why``), then
+        publish its move (unless it is the last) and pass the turn on."""
+        i, uid = run.i, run.order[run.i]
+        prev, pos = run.prev, run.pos
+        others = np.delete(pos, i, axis=0)[:, :2]
+        source, reason = "agent", ""
+        if ans is not None and ans["params"] != self.digest:
+            why = f"agent's SOCP parameters {ans['params']} differ from the daemon's {self.digest}"
+        elif ans is not None and ans.get("error"):
+            why = f"agent error: {ans['error']}"
+        elif ans is not None:
+            cand = np.array([ans["x"], ans["y"], ans["z"]], float)
+            bad = check_move(cand, prev[i], others, self.params)
+            if bad:
+                why = "agent answer unsafe: " + "; ".join(bad)
+            else:
+                pos[i] = cand
+                run.agent_ms += float(ans.get("solve_ms", 0.0))
+                if ans["fallback"]:
+                    source, reason = "agent-fallback", str(ans.get("reason", ""))
+        if why:
+            self.counts["daemon_fallbacks"] += 1
+            self.fallback_reasons[why.split(":")[0]] += 1
+            p, safe = safe_fallback(prev[i], others, self.params)
+            pos[i] = p
+            source, reason = "daemon-fallback", why if safe else why + "; fallback position unsafe too"
+            log.warning("trajectory_fallback", slot=run.slot, uav=uid, reason=reason, backend="distributed")
+        else:
+            self.counts["answers"] += 1
+        cov = coverage_mask(run.veh, pos[i:i + 1], self.cfg)[0] if run.veh.size else np.zeros(0, bool)
+        if self.masking:
+            run.masked |= cov
+        mv = {"uav": uid, "x": float(pos[i, 0]), "y": float(pos[i, 1]), "z": float(pos[i, 2]),
+              "covered": [int(v) for v in run.vid[cov]]}
+        run.chain.append(mv)
+        if i + 1 < len(run.order):        # the last UAV's move is of use to nobody on the bus
+            self._pubs.put_obj(self._keys.moved(uid), "uav_moved",
+                               {**mv, "slot": run.slot, "source": source, "reason": reason, "chain": run.chain})
+        run.rec.append({"source": source, "reason": reason, "ans": ans if source != "daemon-fallback" else None,
+                        "ms": (time.monotonic() - run.t_turn) * 1e3})
+        run.i += 1
+        run.t_turn = time.monotonic()
+
+    def _advance(self, run: _SlotRun) -> None:
+        """Hover at once every next UAV without an agent; take an early answer if one waits."""
+        while not run.done:
+            uid = run.order[run.i]
+            if uid in run.early:
+                self._decide(run, run.early.pop(uid), "")
+            elif uid not in self._alive:
+                self._decide(run, None, "no agent")
+            else:
+                return
 
     # ------------------------------------------------------------------ the slot
     def plan(self, inp: TrajectoryInput) -> TrajectoryResult:
         if self._pubs is None:
             raise StageError("socp-distributed needs the bus: run it in `edgesched serve --trajectory "
                              "socp-distributed` with one `edgesched uav-agent --id K` per UAV")
-        t_slot = time.monotonic()
         t_perf = time.perf_counter()
-        slot = int(inp.slot)
         prev = np.asarray(inp.uav_pos, float)
         veh = np.asarray(inp.vehicle_pos, float).reshape(-1, 2)
-        vid = np.asarray(inp.vehicle_ids)
-        order = [int(u) for u in inp.uav_ids]
+        now = time.monotonic()
+        run = _SlotRun(int(inp.slot), [int(u) for u in inp.uav_ids], prev, veh, np.asarray(inp.vehicle_ids),
+                       prev.copy(), np.zeros(veh.shape[0], bool), now, t_turn=now)
         with self._cond:
-            self._slot = slot
-            self._answers = {k: v for k, v in self._answers.items() if k[0] == slot}
-        for msg in sense_messages(inp, self.params, self.masking, self.digest):
-            self._pubs.put_obj(self._keys.sense(msg["uav"]), "uav_sense", msg)
-        pos = prev.copy()
-        masked = np.zeros(veh.shape[0], bool)
-        solve_ms, solver_ms, iters, status, reasons = [], [], [], [], {}
-        sensed, weighted, fallback_uavs, sources = [], [], [], []
-        chain: list[dict[str, Any]] = []
-        agent_ms = 0.0
-        for i, uid in enumerate(order):
-            t0 = time.monotonic()
-            others = np.delete(pos, i, axis=0)[:, :2]
-            deadline = min(t0 + self.uav_budget_s, t_slot + self.slot_budget_s)
-            ans, why = self._wait(slot, uid, deadline)
-            source, reason = "agent", ""
-            if ans is not None and ans["params"] != self.digest:
-                why = f"agent's SOCP parameters {ans['params']} differ from the daemon's {self.digest}"
-            elif ans is not None and ans.get("error"):
-                why = f"agent error: {ans['error']}"
-            elif ans is not None:
-                cand = np.array([ans["x"], ans["y"], ans["z"]], float)
-                bad = check_move(cand, prev[i], others, self.params)
-                if bad:
-                    why = "agent answer unsafe: " + "; ".join(bad)
+            self._run = run
+            for msg in sense_messages(inp, self.params, self.masking, self.digest):
+                self._pubs.put_obj(self._keys.sense(msg["uav"]), "uav_sense", msg)
+            self._advance(run)
+            while not run.done:
+                deadline = min(run.t_turn + self.uav_budget_s, run.t_slot + self.slot_budget_s)
+                left = deadline - time.monotonic()
+                if run.order[run.i] not in self._alive:
+                    self._decide(run, None, "no agent")
+                    self._advance(run)
+                elif left <= 0:
+                    self._decide(run, None, "timeout")
+                    self._advance(run)
                 else:
-                    pos[i] = cand
-                    agent_ms += float(ans.get("solve_ms", 0.0))
-                    if ans["fallback"]:
-                        source, reason = "agent-fallback", str(ans.get("reason", ""))
-            if why:
-                cat = why.split(":")[0]
-                self.counts["daemon_fallbacks"] += 1
-                self.fallback_reasons[cat] += 1
-                p, safe = safe_fallback(prev[i], others, self.params)
-                pos[i] = p
-                source, reason = "daemon-fallback", why if safe else why + "; fallback position unsafe too"
-                log.warning("trajectory_fallback", slot=slot, uav=uid, reason=reason, backend="distributed")
-            else:
-                self.counts["answers"] += 1
-            cov = coverage_mask(veh, pos[i:i + 1], self.cfg)[0] if veh.size else np.zeros(0, bool)
-            if self.masking:
-                masked |= cov
-            mv = {"uav": uid, "x": float(pos[i, 0]), "y": float(pos[i, 1]), "z": float(pos[i, 2]),
-                  "covered": [int(v) for v in vid[cov]]}
-            chain.append(mv)
-            if i + 1 < len(order):        # the last UAV's move is of use to nobody on the bus
-                self._pubs.put_obj(self._keys.moved(uid), "uav_moved",
-                                   {**mv, "slot": slot, "source": source, "reason": reason, "chain": chain})
-            solve_ms.append((time.monotonic() - t0) * 1e3)
-            a = ans or {}
-            solver_ms.append(float(a.get("solver_ms", 0.0)) if source != "daemon-fallback" else 0.0)
-            iters.append(int(a.get("iterations", 0)) if source != "daemon-fallback" else 0)
-            status.append(str(a.get("status", "")) if source != "daemon-fallback" else "daemon-fallback")
-            sensed.append(int(a.get("sensed", 0)))
-            weighted.append(int(a.get("weighted", 0)))
-            sources.append(source)
-            if source != "agent":
-                fallback_uavs.append(i)
-                reasons[uid] = reason
-        with self._cond:
-            self.counts["late_answers"] += len(self._answers)     # came after the UAV's turn was over
-            self._answers.clear()
-            self._slot = None
+                    self._cond.wait(left)
+            self._run = None
+            self.counts["late_answers"] += len(run.early)
         self.counts["slots"] += 1
         wall_ms = (time.perf_counter() - t_perf) * 1e3
-        self.bus_ms.append(wall_ms - agent_ms)
+        self.bus_ms.append(wall_ms - run.agent_ms)
+        pos = run.pos
+        solve_ms, solver_ms, iters, status, reasons = [], [], [], [], {}
+        sensed, weighted, fallback_uavs, sources = [], [], [], []
+        for i, r in enumerate(run.rec):
+            a = r["ans"] or {}
+            solve_ms.append(r["ms"])
+            solver_ms.append(float(a.get("solver_ms", 0.0)))
+            iters.append(int(a.get("iterations", 0)))
+            status.append(str(a.get("status", "")) if r["ans"] else "daemon-fallback")
+            sensed.append(int(a.get("sensed", 0)))
+            weighted.append(int(a.get("weighted", 0)))
+            sources.append(r["source"])
+            if r["source"] != "agent":
+                fallback_uavs.append(i)
+                reasons[run.order[i]] = r["reason"]
         covered = claim_coverage(veh, pos, self.cfg)
         info = {"backend": "distributed", "masking": self.masking, "solver_ms": solver_ms, "iterations": iters,
                 "status": status, "sensed": sensed, "weighted": weighted,
                 "double_covered": double_coverage(coverage_mask(veh, pos, self.cfg)), "fallback_uavs": fallback_uavs,
-                "fallback_reasons": reasons, "sources": sources, "wall_ms": wall_ms, "agent_solve_ms": agent_ms}
+                "fallback_reasons": reasons, "sources": sources, "wall_ms": wall_ms, "agent_solve_ms": run.agent_ms}
         return TrajectoryResult(pos=pos, covered=covered, fallbacks=len(fallback_uavs), solve_ms=solve_ms, info=info)
 
     # ------------------------------------------------------------------ reports
