@@ -71,6 +71,7 @@ def main() -> int:
     ap.add_argument("--json", default=str(ROOT / "benchmarks" / "results" / "distributed_socp.json"))
     a = ap.parse_args()
 
+    load_before = list(os.getloadavg())
     cfg = load(None, [])
     sc = synthetic_scenario(cfg, a.slots + a.warmup, seed=a.seed, n_vehicles=a.vehicles, n_uavs=a.uavs)
     ep = f"tcp/127.0.0.1:{free_port()}"
@@ -124,7 +125,7 @@ def main() -> int:
                 "one edgesched uav-agent process per UAV, Zenoh over loopback)",
         "command": "python benchmarks/distributed_socp.py " + " ".join(sys.argv[1:]),
         "python": platform.python_version(), "machine": platform.machine(), "cpus": os.cpu_count(),
-        "load_avg_before": None, "slots": len(r), "warmup": a.warmup, "vehicles": a.vehicles, "uavs": a.uavs,
+        "load_avg_before": load_before, "slots": len(r), "warmup": a.warmup, "vehicles": a.vehicles, "uavs": a.uavs,
         "seed": a.seed,
         "in_process_ms": pct([x["in_process_ms"] for x in r]),
         "distributed_ms": pct([x["distributed_ms"] for x in r]),

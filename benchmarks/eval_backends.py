@@ -40,6 +40,7 @@ def main() -> int:
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--json", default=str(ROOT / "benchmarks" / "results" / "eval_backends.json"))
     a = ap.parse_args()
+    load_before = list(os.getloadavg())
     cfg = load(None, [])
     methods = parse_methods(a.methods)
     tmp = Path(tempfile.mkdtemp())
@@ -74,7 +75,7 @@ def main() -> int:
     print(f"results.csv and per_slot.csv byte-identical across the runs: {same}")
     out = {"command": "python benchmarks/eval_backends.py " + " ".join(sys.argv[1:]), "grid": grid,
            "methods": list(methods), "loads": a.loads, "seeds": a.seeds, "slots": a.slots, "cpus": os.cpu_count(),
-           "python": platform.python_version(), "machine": platform.machine(), "load_avg_after": list(os.getloadavg()),
+           "python": platform.python_version(), "machine": platform.machine(), "load_avg_before": load_before, "load_avg_after": list(os.getloadavg()),
            "trace_generation_s": round(t_traces, 2), "identical_outputs": same,
            "runs": [{k: v for k, v in r.items() if not k.endswith("_csv")} | {"speedup": round(base / r["wall_s"], 3)}
                     for r in rows]}

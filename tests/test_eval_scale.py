@@ -60,8 +60,8 @@ def test_ray_backend_equals_local_byte_for_byte_with_a_cell_failing_once(local, 
 
 def test_local_retry_then_permanent_failure_is_reported_and_resume_finishes(local, tmp_path):
     out = tmp_path / "a"
-    # retried locally: same bytes as a clean run
-    r = run(GRID + ["-o", str(out)], env={FAIL_ONCE_ENV: FLAKY})
+    # retried in a local worker process: same bytes as a clean run
+    r = run(GRID + ["-o", str(out), "--jobs", "2"], env={FAIL_ONCE_ENV: FLAKY})
     assert r.exit_code == 0, r.output
     assert f"retrying {FLAKY} (attempt 1 failed: InjectedFailure" in r.output
     assert (out / "results.csv").read_bytes() == (local / "results.csv").read_bytes()
