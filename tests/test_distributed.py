@@ -113,18 +113,26 @@ class Commands:
         self.session = open_session(BusOptions(connect=(ep,)), Config().bus, "tool")
         self.keys = keys
         self.got: list[tuple[str, bytes]] = []
+        self.reported: dict[int, dict[int, tuple]] = {}     # slot → UAV id → the position the daemon planned from
         self.lock = threading.Lock()
         self.sub = self.session.declare_subscriber(keys.uav_all, self._cb)
+        self.sub_u = self.session.declare_subscriber(keys.state("uavs"), self._cb_uavs)
 
     def _cb(self, sample) -> None:
         with self.lock:
             self.got.append((str(sample.key_expr), sample.payload.to_bytes()))
+
+    def _cb_uavs(self, sample) -> None:
+        m = json.loads(sample.payload.to_bytes())
+        with self.lock:
+            self.reported[m["slot"]] = {u["id"]: (u["x"], u["y"], u["z"]) for u in m["uavs"]}
 
     def agents_alive(self) -> int:
         return sum(1 for r in self.session.liveliness().get(self.keys.alive_uav_all, timeout=1.0) if r.ok)
 
     def close(self) -> None:
         self.sub.undeclare()
+        self.sub_u.undeclare()
         self.session.close()
 
 
@@ -184,15 +192,17 @@ def test_five_agents_give_the_in_process_commands_byte_for_byte(procs, tmp_path)
     assert d["bus_overhead_ms"]["n"] == N
 
 
-def _check_safe(cmds: list[dict], cfg: Config, start: dict[int, tuple]) -> None:
-    """Every move within l_max, inside the box, and the UAVs at least d_min apart."""
+def _check_safe(cmds: list[dict], cfg: Config, reported: dict[int, dict[int, tuple]]) -> None:
+    """Every move within l_max of the position the UAV reported for the slot (what the daemon
+    planned from: the player's UAVs follow the commands, a late one leaves them where they
+    were), inside the box, and the UAVs at least d_min apart."""
     u, tol = cfg.uav, CHECK_TOL_M + 1e-6
     by_slot: dict[int, dict[int, dict]] = {}
     for c in cmds:
         by_slot.setdefault(c["slot"], {})[c["id"]] = c
-    prev = dict(start)
     for s in sorted(by_slot):
         cur = by_slot[s]
+        prev = reported[s]
         for uid, c in cur.items():
             px, py, pz = prev[uid]
             assert np.hypot(c["x"] - px, c["y"] - py) <= u.l_max_h_m + tol
@@ -203,7 +213,6 @@ def _check_safe(cmds: list[dict], cfg: Config, start: dict[int, tuple]) -> None:
         for i, a in enumerate(ids):
             for b in ids[i + 1:]:
                 assert np.hypot(cur[a]["x"] - cur[b]["x"], cur[a]["y"] - cur[b]["y"]) >= u.d_min_m - tol
-        prev = {uid: (c["x"], c["y"], c["z"]) for uid, c in cur.items()}
 
 
 def test_a_killed_agent_gives_a_counted_safe_hover(procs, tmp_path):
@@ -230,9 +239,8 @@ def test_a_killed_agent_gives_a_counted_safe_hover(procs, tmp_path):
     cmds.close()
     got = [json.loads(p) for _, p in cmds.got]
     assert len(got) == 5 * n
-    first = next(iter(s for s in read_json_mcap(trace) if s[0] == "uavs"))
-    start = {u["id"]: (u["x"], u["y"], u["z"]) for u in json.loads(first[2])["uavs"]}
-    _check_safe(got, Config(), start)                             # never an unsafe move
+    assert sorted(cmds.reported) == list(range(n))
+    _check_safe(got, Config(), cmds.reported)                     # never an unsafe move
     mine = sorted((c for c in got if c["id"] == 2), key=lambda c: c["slot"])
     late = [c for c in mine if c["slot"] > killed_after + 1]
     assert late and all(c["fallback"] for c in late)               # every slot after the kill: fallback …
