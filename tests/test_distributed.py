@@ -1,7 +1,7 @@
 """The distributed trajectory solve over real Zenoh sessions on loopback: ``edgesched serve
 --trajectory socp-distributed`` + five ``edgesched uav-agent`` processes give the UAV
-commands of the in-process ``socp`` stage byte for byte; a killed agent gives a counted
-fallback (a safe hover), never an unsafe move; malformed agent answers are counted.
+commands of the in-process ``socp`` stage byte for byte, malformed agent answers notwithstanding (they are
+counted); a killed agent gives a counted fallback (a safe hover), never an unsafe move.
 
 Also the pure parts: the sense messages and one agent's step equal the in-process stage."""
 
@@ -164,6 +164,17 @@ def wait_alive(cmds: Commands, n: int, procs: Procs) -> None:
         time.sleep(0.2)
 
 
+def send_junk_answers(cmds: "Commands", keys: Keys) -> int:
+    J = zenoh.Encoding.APPLICATION_JSON
+    junk = [b"{not json", dumps({"slot": 0, "uav": 1}), b'{"slot": 0, "uav": 1, "params": "0000000000000000", '
+            b'"x": NaN, "y": 0, "z": 60, "covered": [], "fallback": false}',
+            dumps({"slot": 0, "uav": 3, "params": "0" * 16, "x": 1.0, "y": 1.0, "z": 60.0, "covered": [],
+                   "fallback": False})]                               # an answer for UAV 3 on UAV 1's key
+    for j in junk:
+        cmds.session.put(keys.plan(1), j, encoding=J, congestion_control=zenoh.CongestionControl.BLOCK)
+    return len(junk)
+
+
 def test_five_agents_give_the_in_process_commands_byte_for_byte(procs, tmp_path):
     trace = str(repo_root() / "traces" / "dense.mcap")
     ep = f"tcp/127.0.0.1:{free_tcp_port()}"
@@ -172,6 +183,7 @@ def test_five_agents_give_the_in_process_commands_byte_for_byte(procs, tmp_path)
     start_fleet(procs, ep, [0, 1, 2, 3, 4])
     cmds = Commands(ep, keys)
     wait_alive(cmds, 5, procs)
+    junk = send_junk_answers(cmds, keys)            # malformed and stray answers: counted, no effect
     pb = procs.start("publish", ["replay", trace, "--publish", "--fast", "--slots", str(N), "--connect", ep, "-q"])
     assert procs.wait("publish", pb) == 0, procs.log("publish")
     assert procs.wait("serve", srv) == 0, procs.log("serve")
@@ -188,7 +200,8 @@ def test_five_agents_give_the_in_process_commands_byte_for_byte(procs, tmp_path)
         assert dumps(a) == dumps(b)
     summ = json.loads((tmp_path / "serve.json").read_text())
     d = summ["distributed"]
-    assert d["slots"] == N and d["answers"] == 5 * N and d["daemon_fallbacks"] == 0 and d["invalid_answers"] == 0
+    assert d["slots"] == N and d["answers"] == 5 * N and d["daemon_fallbacks"] == 0
+    assert d["invalid_answers"] == junk
     assert d["bus_overhead_ms"]["n"] == N
 
 
@@ -253,30 +266,6 @@ def test_a_killed_agent_gives_a_counted_safe_hover(procs, tmp_path):
     # the other UAVs kept their agents' answers
     assert all(not c["fallback"] for c in got if c["id"] != 2 and c["slot"] > killed_after + 1) or \
         d["distributed"]["fallback_reasons"].get("timeout", 0) > 0
-
-
-def test_malformed_and_stray_answers_are_counted(procs, tmp_path):
-    trace = str(repo_root() / "traces" / "dense.mcap")
-    n = 4
-    ep = f"tcp/127.0.0.1:{free_tcp_port()}"
-    keys = Keys()
-    srv = serve(procs, tmp_path, ep, n)
-    start_fleet(procs, ep, [0, 1, 2, 3, 4])
-    cmds = Commands(ep, keys)
-    wait_alive(cmds, 5, procs)
-    J = zenoh.Encoding.APPLICATION_JSON
-    junk = [b"{not json", dumps({"slot": 0, "uav": 1}), b'{"slot": 0, "uav": 1, "params": "0000000000000000", '
-            b'"x": NaN, "y": 0, "z": 60, "covered": [], "fallback": false}',
-            dumps({"slot": 0, "uav": 3, "params": "0" * 16, "x": 1.0, "y": 1.0, "z": 60.0, "covered": [],
-                   "fallback": False})]                               # an answer for UAV 3 on UAV 1's key
-    for j in junk:
-        cmds.session.put(keys.plan(1), j, encoding=J, congestion_control=zenoh.CongestionControl.BLOCK)
-    pb = procs.start("publish", ["replay", trace, "--publish", "--fast", "--slots", str(n), "--connect", ep, "-q"])
-    assert procs.wait("publish", pb) == 0, procs.log("publish")
-    assert procs.wait("serve", srv) == 0, procs.log("serve")
-    cmds.close()
-    d = json.loads((tmp_path / "serve.json").read_text())["distributed"]
-    assert d["invalid_answers"] == len(junk) and d["answers"] == 5 * n and d["daemon_fallbacks"] == 0
 
 
 def test_agent_logic_handles_out_of_order_and_bad_messages():
