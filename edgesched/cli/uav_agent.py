@@ -14,18 +14,16 @@ from edgesched.cli.serve import bus_options, make_bus_options
 
 @click.command("uav-agent")
 @click.option("--id", "uav_id", type=click.IntRange(min=0), required=True, help="The UAV id this agent plans for.")
-@click.option("--fixed-altitude", type=float, default=None, metavar="M",
-              help="Pin z as socp-fixed-alt does (must match the daemon's trajectory options).")
 @click.option("--log-level", type=click.Choice(["debug", "info", "warning", "error"]), default="info", show_default=True)
 @config_options
 @bus_options
 @cli_errors
-def uav_agent(uav_id: int, fixed_altitude: float | None, log_level: str, config_path: str | None,
+def uav_agent(uav_id: int, log_level: str, config_path: str | None,
               overrides: tuple[str, ...], mode: str | None, connect: tuple[str, ...], listen: tuple[str, ...],
               zenoh_config: str | None, multicast_scouting: bool | None) -> None:
-    """Plan UAV ID's trajectory on the bus: subscribe to <prefix>/<cell>/sense/ID and
-    <prefix>/<cell>/moved/*, solve its SOCP (the planner of `--trajectory socp`), publish
-    <prefix>/<cell>/plan/ID.  Start it with the daemon's --config/--set (the SOCP parameters
+    """Plan UAV ID's trajectory on the bus: subscribe to <prefix>/<cell>/sense/ID and to the
+    moved/<J> of the UAV before it, solve its SOCP (the planner of `--trajectory socp`),
+    publish <prefix>/<cell>/plan/ID (position and covered ids).  Start it with the daemon's --config/--set (the SOCP parameters
     must match).  A client of the daemon by default (bus.connect); SIGTERM/SIGINT stop it."""
     from edgesched.apps.system import configure_logging, sd_notify
     from edgesched.apps.uav_agent import UavAgent
@@ -37,8 +35,7 @@ def uav_agent(uav_id: int, fixed_altitude: float | None, log_level: str, config_
         Keys.from_config(cfg.bus)
     except BusError as exc:
         raise click.UsageError(str(exc)) from None
-    agent = UavAgent(cfg, uav_id, make_bus_options(mode, connect, listen, zenoh_config, multicast_scouting),
-                     fixed_altitude=fixed_altitude)
+    agent = UavAgent(cfg, uav_id, make_bus_options(mode, connect, listen, zenoh_config, multicast_scouting))
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: agent.stop.set())
     try:
