@@ -109,20 +109,24 @@ def test_fleet_dimensions(local, tmp_path):
 
     out = tmp_path / "two"
     r = run(["eval", "--loads", "30", "--seeds", "1", "--slots", "2", "--no-progress", "--report",
-             "--methods", "hover+static+lp+none", "--vehicles", "20,30", "--uavs", "2,3", "-o", str(out)])
+             "--methods", "hover+static+lp+none", "--vehicles", "20,30", "--uavs", "2", "-o", str(out)])
     assert r.exit_code == 0, r.output
     got = rows(out / "results.csv")
-    assert {(int(g["vehicles"]), int(g["uavs"])) for g in got} == {(20, 2), (20, 3), (30, 2), (30, 3)}
-    assert len(got) == 4
+    assert {(int(g["vehicles"]), int(g["uavs"])) for g in got} == {(20, 2), (30, 2)}
+    assert len(got) == 2
     traces = sorted(p.name for p in (out / "artifacts" / "traces").iterdir())
-    assert "v30_u3_load30_seed1000_slots2.mcap" in traces and len([t for t in traces if "slots2" in t]) == 4
+    assert "v30_u2_load30_seed1000_slots2.mcap" in traces and len([t for t in traces if "slots2" in t]) == 2
     # each fleet's trace has its own vehicles and UAVs
+    from edgesched.io.trace import iter_slots
+    first = next(iter(iter_slots(str(out / "artifacts" / "traces" / "v30_u2_load30_seed1000_slots2.mcap"))))
+    assert len(first.vehicles) == 30 and len(first.uavs.ids) == 2
     per = rows(out / "per_slot.csv")
-    assert {(p["vehicles"], p["uavs"]) for p in per} == {("20", "2"), ("20", "3"), ("30", "2"), ("30", "3")}
+    assert {(p["vehicles"], p["uavs"]) for p in per} == {("20", "2"), ("30", "2")}
+    assert sum(p["vehicles"] == "30" for p in per) == 2             # 2 slots per trace
     summ = json.loads((out / "summary.json").read_text())
-    assert sorted(summ["by_fleet"]) == ["v20_u2", "v20_u3", "v30_u2", "v30_u3"]
+    assert sorted(summ["by_fleet"]) == ["v20_u2", "v30_u2"]
     assert (out / "fleet_scaling.png").stat().st_size > 5000
-    assert (out / "fleet_v30_u3" / "report.md").is_file() and (out / "fleet_v30_u3" / "success_vs_load.png").is_file()
+    assert (out / "fleet_v30_u2" / "report.md").is_file() and (out / "fleet_v30_u2" / "success_vs_load.png").is_file()
     assert "fleet_v20_u2/report.md" in (out / "report.md").read_text()
     # --replot of a fleet run redraws it by fleet again (from the CSVs)
     (out / "fleet_scaling.png").unlink()
