@@ -4,7 +4,8 @@ SOCP in its own process (``edgesched uav-agent --id K``), over the Zenoh bus.
 Per slot the daemon (this policy, attached to the daemon's session by ``attach_bus``):
 
 1. publishes ``<base>/sense/<K>`` (``edgesched.UavSense``) for every UAV K: the vehicles
-   within its sensing range s_r with their loads, every UAV's previous position in the
+   its planner looks at (``agent_view``: within ``SocpParams.sensing_range``) with their
+   loads, every UAV's previous position in the
    planning sequence (the paper's order: UAV index), and a digest of the SOCP parameters;
 2. for each UAV in sequence waits at most ``distributed.uav_budget_ms`` (and never past
    ``distributed.slot_budget_ms`` into the slot) for agent K's answer on
