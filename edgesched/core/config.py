@@ -391,6 +391,41 @@ class IoConfig:
 
 
 @dataclass(frozen=True)
+class VizConfig:
+    """Foxglove scenes in results files and the live Foxglove view (``edgesched/viz``)."""
+    scene: bool = c(True, IMPL, "", "write the `scene` (foxglove.SceneUpdate) and `transforms` (foxglove.FrameTransforms) "
+                    "topics into results MCAPs (replay --out, serve --out, record); --no-scene turns it off")
+    live_host: str = c("127.0.0.1", IMPL + ": loopback only unless told", "", "host of the live Foxglove WebSocket server "
+                       "when --foxglove gives only a port")
+    live_queue_slots: int = c(8, IMPL, "slots", "live view: slots queued for the publisher thread; when full the oldest "
+                              "is dropped (counted), the slot loop never waits", lo=1)
+    live_client_backlog: int = c(256, IMPL, "messages", "live view: messages buffered per Foxglove client (SDK "
+                                 "message_backlog_size; the oldest is dropped when full)", lo=1)
+    live_wait_s: float = c(0.0, IMPL, "s", "replay --foxglove: wait up to this long for a client to subscribe to the "
+                           "scene before the first slot (--foxglove-wait)")
+    live_flush_s: float = c(2.0, IMPL, "s", "live view: at the end, wait up to this long for queued slots to be sent")
+    vehicle_size_m: list = c([4.8, 1.8, 1.5], TR36885 + " (Table A.1.2-1: vehicle 4.8 × 1.8 × 1.5 m)", "m",
+                             "vehicle box: length, width, height")
+    road_width_m: float = c(14.0, TR36885 + " (2 lanes per direction, 3.5 m each)", "m", "road width drawn")
+    uav_diameter_m: float = c(6.0, IMPL + ": visible at the 300 m scale (a real quadrotor is ~1 m)", "m",
+                              "UAV sphere diameter")
+    bs_mast_m: float = c(3.0, IMPL, "m", "BS mast diameter (its height is area.bs_height_m)")
+    link_width_m: list = c([0.3, 2.5], IMPL, "m", "link line width at grid share 0 and at share ≥ link_full_share")
+    link_full_share: float = c(0.1, IMPL + ": ~ one vehicle's fair share of 55 RBs × 5 UAV cells", "",
+                               "grid share drawn with the widest link line", lo=0, lo_open=True)
+    disc_alpha: float = c(0.18, IMPL, "", "opacity of the coverage discs", hi=1.0)
+    colour_served: str = c("#2ca02c", IMPL, "", "vehicle whose task finished by its deadline (outcome served)")
+    colour_late: str = c("#ff7f0e", IMPL, "", "vehicle whose task finished after its deadline (outcome late)")
+    colour_failed: str = c("#d62728", IMPL, "", "vehicle whose task was dropped / could not run (outcome failed)")
+    colour_idle: str = c("#9e9e9e", IMPL, "", "vehicle without a task this slot")
+    colour_v2i: str = c("#1f4e79", IMPL, "", "V2I link lines (vehicle → BS)")
+    colour_g2a: str = c("#b8860b", IMPL, "", "G2A link lines (vehicle → UAV)")
+    uav_colours: list = c(["#1f77b4", "#17becf", "#e377c2", "#9467bd", "#7f7f7f", "#393b79", "#ce6dbd", "#5254a3"],
+                          IMPL + ": no green / orange / red, the outcome colours", "",
+                          "UAV k (in id order) and its coverage disc: colour k mod len")
+
+
+@dataclass(frozen=True)
 class Config:
     area: AreaConfig = field(default_factory=AreaConfig)
     fleet: FleetConfig = field(default_factory=FleetConfig)
@@ -410,6 +445,7 @@ class Config:
     eval: EvalConfig = field(default_factory=EvalConfig)
     bus: BusConfig = field(default_factory=BusConfig)
     io: IoConfig = field(default_factory=IoConfig)
+    viz: VizConfig = field(default_factory=VizConfig)
 
 
 class ConfigError(ValueError):
@@ -526,6 +562,21 @@ def _range_errors(cfg: Config) -> list[str]:
     return bad
 
 
+def _viz_checks(v: VizConfig) -> list[tuple[bool, str]]:
+    import re
+
+    hexc = re.compile(r"^#[0-9a-fA-F]{6}$")
+    out = [(bool(hexc.match(getattr(v, k))), f"viz.{k} must be a colour #rrggbb, got {getattr(v, k)!r}")
+           for k in ("colour_served", "colour_late", "colour_failed", "colour_idle", "colour_v2i", "colour_g2a")]
+    out.append((bool(v.uav_colours) and all(isinstance(x, str) and hexc.match(x) for x in v.uav_colours),
+                "viz.uav_colours must be a non-empty list of colours #rrggbb"))
+    out.append((len(v.vehicle_size_m) == 3 and all(isinstance(x, float) and x > 0 for x in v.vehicle_size_m),
+                "viz.vehicle_size_m must be [length, width, height], each > 0"))
+    out.append((len(v.link_width_m) == 2 and all(isinstance(x, float) and x > 0 for x in v.link_width_m)
+                and v.link_width_m[0] <= v.link_width_m[1], "viz.link_width_m must be [min, max] with 0 < min <= max"))
+    return out
+
+
 def validate(cfg: Config) -> None:
     bad = _range_errors(cfg)
     if bad:
@@ -543,6 +594,7 @@ def validate(cfg: Config) -> None:
         (cfg.lp.capacity_factor > 0, "lp.capacity_factor must be > 0"),
         (cfg.mobility.speed_min_mps <= cfg.mobility.speed_max_mps, "mobility speed bounds reversed"),
         (cfg.tasks.deadline_s > 0, "tasks.deadline_s must be > 0"),
+        *_viz_checks(cfg.viz),
     ]
     for ok, msg in checks:
         if not ok:

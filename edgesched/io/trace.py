@@ -118,11 +118,19 @@ class JsonMcapWriter:
         """Register ``topic`` with the JSON Schema ``schema_name`` (once)."""
         if topic in self._channels:
             return
-        if schema_name not in self._schema_ids:
-            self._schema_ids[schema_name] = self._w.register_schema(schema_title(schema_name), "jsonschema",
-                                                                    schema_bytes(schema_name))
-        self._channels[topic] = self._w.register_channel(topic, "json", self._schema_ids[schema_name])
+        self.add_channel(topic, schema_title(schema_name), "jsonschema", schema_bytes(schema_name), "json")
         self._schema_of[topic] = schema_name
+
+    def add_channel(self, topic: str, schema_name: str, schema_encoding: str, schema_data: bytes,
+                    message_encoding: str) -> None:
+        """Register ``topic`` with any schema (once), e.g. Foxglove's protobuf ``foxglove.SceneUpdate``;
+        its messages go through ``write_raw``."""
+        if topic in self._channels:
+            return
+        key = f"{schema_encoding}:{schema_name}"
+        if key not in self._schema_ids:
+            self._schema_ids[key] = self._w.register_schema(schema_name, schema_encoding, bytes(schema_data))
+        self._channels[topic] = self._w.register_channel(topic, message_encoding, self._schema_ids[key])
 
     def write(self, topic: str, obj: Mapping[str, Any], log_time_ns: int) -> None:
         """Canonical JSON of ``obj`` (numpy values allowed); what is validated is the payload
@@ -399,14 +407,14 @@ class JsonDecoderFactory(McapDecoderFactory):
     """mcap decoder for ``json`` messages on ``jsonschema`` channels of this project: the
     payload validated against the channel's schema (by title), as a dict — or, for a payload
     that breaks it, the :class:`InputError` itself (a decoder must not raise: one bad message
-    would end the iteration)."""
+    would end the iteration).  Messages of other encodings decode to None."""
 
     def __init__(self, max_bytes: int | None = None) -> None:
         self.max_bytes = max_bytes
 
     def decoder_for(self, message_encoding: str, schema: Schema | None) -> Callable[[bytes], Any] | None:
         if message_encoding != "json":
-            return None
+            return lambda data: None     # a foreign channel (e.g. Foxglove's protobuf scene): not ours to decode
         name = name_for_title(schema.name) if schema is not None else None
 
         return lambda data: self.decode(name, data)
