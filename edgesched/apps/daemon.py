@@ -318,6 +318,8 @@ class ServeOptions:
     idle_exit_s: float | None = None
     log_level: str = "info"
     quiet: bool = False
+    scene: bool | None = None          # Foxglove scene topics in --out (None: viz.scene)
+    foxglove: str | None = None        # live Foxglove view on [HOST:]PORT
 
 
 def stage_options_for_serve(seed: int) -> dict[str, dict[str, Any]]:
@@ -377,6 +379,8 @@ class Daemon:
         self.model: dict[str, Any] = {}
         self._last_uav: dict[int, np.ndarray] = {}   # last reported position per UAV id
         self.result: dict[str, Any] = {}
+        self.scenes: Any = None        # edgesched.viz: scene topics in --out, the live Foxglove view
+        self.live: Any = None
         from edgesched.apps.summary import Summary
         self.summary = Summary()
 
@@ -494,6 +498,12 @@ class Daemon:
                 Path(self.opts.out).parent.mkdir(parents=True, exist_ok=True)
                 writer = JsonMcapWriter(self.opts.out, RESULT_TOPICS, run_metadata(
                     self.cfg, self.choice, self.seed, None, {"source": "serve", "cell": self.cfg.bus.cell}))
+            from edgesched.viz.live import start_live
+            from edgesched.viz.scene_file import scene_recorder
+            self.scenes = scene_recorder(writer, self.cfg, self.opts.scene, mode="reported")
+            self.live = start_live(self.cfg, self.opts.foxglove, f"edgesched serve {self.keys.base}", "reported")
+            if self.live is not None:
+                self.endpoints["foxglove"] = self.live.url
             decl.append(session.declare_queryable(self.keys.status, self._on_status))
             for kind in STATE_KINDS:
                 decl.append(session.declare_subscriber(self.keys.state(kind), self._on_state(kind)))
@@ -527,6 +537,8 @@ class Daemon:
                     pass
             if writer is not None:
                 writer.close()
+            if self.live is not None:
+                self.live.close()
             if self.pipeline is not None:
                 self.pipeline.flush_feedback()
             self._write_summary()
@@ -615,6 +627,10 @@ class Daemon:
                 t_ns = int(round(res.t * 1e9))
                 writer.write_raw("assignments", a_bytes, t_ns)
                 writer.write_raw("metrics", m_bytes, t_ns)
+                if self.scenes is not None:
+                    self.scenes.slot(inp, res.assignments, res.metrics, t_ns)
+            if self.live is not None:
+                self.live.submit(inp, res.assignments, res.metrics)
             self.summary.add_slot(res.metrics, len(inp.vehicles), len(inp.uavs.ids))
             last = {"slot": int(inp.slot), "latency_ms": round(float(res.timings_ms["slot"]), 3),
                     "queue_ms": round((t_start - rs.first) * 1e3, 3), "total_ms": round((t_done - rs.first) * 1e3, 3),
@@ -635,6 +651,8 @@ class Daemon:
         result.update({"stages": self.choice.as_dict(), "seed": self.seed, "config_hash": config_hash(self.cfg),
                        "source": "serve", "stop_reason": self.stop_reason or "end",
                        "dropped_at_stop": self.dropped_at_stop, "status": self.status()})
+        if self.live is not None:
+            result["foxglove_live"] = self.live.stats.as_dict()
         for name in ("resources", "macro"):
             extra = getattr(getattr(self.pipeline, name, None), "summary", None)
             if callable(extra):

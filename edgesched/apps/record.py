@@ -7,7 +7,9 @@ trace that ``edgesched replay`` plays), ``assign/offload`` → ``assignments``, 
 The same keys of another prefix or cell keep the full key expression as topic.  Other keys
 (no schema) are counted and skipped.  Payloads are recorded as received, valid or not (the
 count of invalid ones is reported); log time = the payload's ``t`` (the slot time, as in
-traces), or with ``time_mode="receive"`` the wall-clock receive time.
+traces), or with ``time_mode="receive"`` the wall-clock receive time.  Unless turned off, the
+slots whose vehicles and assignments were recorded are also drawn on the Foxglove topics
+``scene`` and ``transforms`` (``edgesched.viz.scene_file.SceneTap``).
 """
 
 from __future__ import annotations
@@ -47,6 +49,7 @@ class RecordOptions:
     duration_s: float | None = None
     max_messages: int | None = None
     idle_exit_s: float | None = None
+    scene: bool | None = None            # Foxglove scene topics built from the traffic (None: viz.scene)
 
 
 @dataclass
@@ -55,6 +58,7 @@ class RecordStats:
     by_topic: Counter = field(default_factory=Counter)
     skipped: Counter = field(default_factory=Counter)   # key → count (no schema)
     invalid: int = 0
+    scenes: int = 0                                     # slots drawn on the `scene` topic (edgesched.viz)
 
 
 class Recorder:
@@ -70,6 +74,7 @@ class Recorder:
         self.on_skip = on_skip
         self._rx: queue.Queue = queue.Queue()
         self._last_ns = 0
+        self._tap: Any = None
 
     def _callback(self, sample: Any) -> None:
         if sample.kind == zenoh.SampleKind.PUT:
@@ -93,6 +98,8 @@ class Recorder:
         writer.write_raw(topic, payload, t, schema_name=schema)
         self.stats.by_topic[topic] += 1
         self.stats.messages += 1
+        if self._tap is not None:
+            self._tap.feed(topic, payload, t)
 
     def run(self, on_ready: Callable[[], None] | None = None) -> RecordStats:
         o = self.opts
@@ -101,6 +108,9 @@ class Recorder:
         meta = {"recording": {"keys": json.dumps(o.keyexprs), "cell": self.cfg.bus.cell,
                               "prefix": self.cfg.bus.prefix, "time": o.time_mode}}
         writer = JsonMcapWriter(self.out, None, meta, chunk_bytes=self.cfg.io.mcap_chunk_bytes)
+        if (self.cfg.viz.scene if o.scene is None else o.scene):
+            from edgesched.viz.scene_file import SceneTap
+            self._tap = SceneTap(writer, self.cfg)
         subs: list[Any] = []
         t0 = time.monotonic()
         last_msg = None
@@ -143,5 +153,8 @@ class Recorder:
                 if o.max_messages is not None and self.stats.messages >= o.max_messages:
                     break
                 self._write(writer, key, payload, recv_ns, validate=False)
+            if self._tap is not None:
+                self._tap.close()
+                self.stats.scenes = self._tap.count
             writer.close()
         return self.stats

@@ -2,8 +2,9 @@
 
 UAVs start where the trace's first UAV message puts them and then move as the trajectory
 stage commands (in live use UAVs report their actual positions instead).  Results go to
-an MCAP file with two channels: ``assignments`` (deterministic: no timings) and
-``metrics`` (per-slot metrics and stage timings)."""
+an MCAP file with the channels ``assignments`` (deterministic: no timings) and
+``metrics`` (per-slot metrics and stage timings), and unless turned off the Foxglove scene
+topics ``scene`` and ``transforms`` (``edgesched.viz.scene``; deterministic too)."""
 
 from __future__ import annotations
 
@@ -66,27 +67,50 @@ def replay_slots(items: Iterable[SlotInput | InputError], pipeline: Pipeline, su
         yield res
 
 
+class _LastInput:
+    """Passes the slot inputs through, remembering the last one (the input of the slot that
+    ``replay_slots`` just yielded)."""
+
+    def __init__(self, items: Iterable[SlotInput | InputError]) -> None:
+        self.items, self.last = items, None
+
+    def __iter__(self) -> Iterator[SlotInput | InputError]:
+        for item in self.items:
+            if isinstance(item, SlotInput):
+                self.last = item
+            yield item
+
+
 def run_replay(trace: str | Path, cfg: Config, choice: StageChoice, seed: int = 0, slots: int | None = None,
                out: str | Path | None = None, summary_json: str | Path | None = None,
                on_slot: Callable[[SlotResult], None] | None = None,
                on_error: Callable[[InputError], None] | None = None,
                stage_options: dict[str, dict[str, Any]] | None = None,
-               pipeline: Pipeline | None = None) -> dict[str, Any]:
-    """Replay ``trace``; returns the summary (also written to ``summary_json``)."""
+               pipeline: Pipeline | None = None, scene: bool | None = None, live: Any = None) -> dict[str, Any]:
+    """Replay ``trace``; returns the summary (also written to ``summary_json``).  ``scene``:
+    write the Foxglove scene topics into ``out`` (None: ``viz.scene``); ``live``: a started
+    :class:`edgesched.viz.live.LiveView` fed each slot."""
     from edgesched.io.schemas import dumps
     from edgesched.io.trace import JsonMcapWriter, iter_slots
+    from edgesched.viz.scene_file import scene_recorder
 
     pipeline = pipeline or Pipeline(cfg, choice, seed=seed, stage_options=stage_options)
     summary = Summary()
     writer = None
     if out:
         writer = JsonMcapWriter(str(out), RESULT_TOPICS, run_metadata(cfg, choice, seed, str(trace)))
+    scenes = scene_recorder(writer, cfg, scene, mode="commanded")
+    inputs = _LastInput(iter_slots(str(trace), cfg))
     try:
-        for res in replay_slots(iter_slots(str(trace), cfg), pipeline, summary, slots, on_slot, on_error):
+        for res in replay_slots(inputs, pipeline, summary, slots, on_slot, on_error):
+            t_ns = int(round(res.t * 1e9))
             if writer is not None:
-                t_ns = int(round(res.t * 1e9))
                 writer.write("assignments", res.assignments, t_ns)
                 writer.write("metrics", res.metrics, t_ns)
+                if scenes is not None:
+                    scenes.slot(inputs.last, res.assignments, res.metrics, t_ns)
+            if live is not None:
+                live.submit(inputs.last, res.assignments, res.metrics)
         pipeline.flush_feedback()
     finally:
         if writer is not None:

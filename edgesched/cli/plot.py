@@ -156,3 +156,82 @@ def coverage(output: str, trace_path: str | None, slot: int, seed: int, config_p
         click.echo(title)
     out = plot_coverage_comparison(output, cfg, views[0], views[1])
     click.echo(f"wrote {out}")
+
+
+@plot.command("scene")
+@click.argument("results", type=click.Path(exists=True, dir_okay=False))
+@click.option("--slot", type=click.IntRange(min=0), default=None, help="slot shown  [default: the last one]")
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="PNG file to write")
+@click.option("--trace", "trace_path", type=click.Path(dir_okay=False), default=None,
+              help="input trace, to rebuild the scene of a results file without the `scene` topic  "
+                   "[default: the results file's metadata run.trace]")
+def scene(results: str, slot: int | None, output: str, trace_path: str | None) -> None:
+    """The slot's Foxglove scene (topic `scene`) drawn with matplotlib: what Foxglove's 3D panel shows."""
+    from edgesched.core.config import Config
+    from edgesched.io.schemas import InputError
+    from edgesched.io.trace import config_from_metadata, read_metadata
+    from edgesched.viz.scene_file import read_scenes, scene_slot
+    from edgesched.viz.scene_plot import plot_scene
+
+    meta = read_metadata(results)
+    cfg = config_from_metadata(meta) or Config()
+    found, bad, last = None, 0, None
+    for item in read_scenes(results):
+        if isinstance(item, InputError):
+            bad += 1
+            continue
+        s = scene_slot(item[1])
+        if slot is None or s == slot:
+            found, last = item[1], s
+            if slot is not None:
+                break
+    source = "scene topic"
+    if found is None:
+        found, last = _rebuild_scene(results, slot, trace_path, meta, cfg)
+        source = "rebuilt from assignments + trace"
+    out = plot_scene(output, found, cfg)
+    note = f"; {bad} damaged record(s) skipped" if bad else ""
+    click.echo(f"wrote {out} (slot {last}, {len(found.get('entities', []))} entities, {source}{note})")
+
+
+def _rebuild_scene(results: str, slot: int | None, trace_path: str | None, meta: dict, cfg) -> tuple[dict, int]:
+    """The scene of a results file without the scene topic: assignments + metrics + the trace."""
+    from edgesched.viz import fxschema
+    from edgesched.viz.scene import UavStarts, build_scene, frame_from_input, positions
+
+    recs, _ = read_assignments(results)
+    if not recs:
+        raise click.ClickException(f"{results}: no scene and no assignments messages")
+    slots = [int(r["slot"]) for r in recs]
+    want = slots[-1] if slot is None else slot
+    if want not in slots:
+        raise click.ClickException(f"{results}: no slot {want} (slots {slots[0]}…{slots[-1]})")
+    trace_path = trace_path or meta.get("run", {}).get("trace")
+    if not trace_path or not Path(trace_path).exists():
+        raise click.ClickException(f"{results} has no `scene` topic; give the input trace with --trace")
+    inp = trace_slot(trace_path, want, cfg)
+    if inp is None:
+        raise click.ClickException(f"{trace_path}: no slot {want}")
+    k = slots.index(want)
+    starts = UavStarts("commanded")
+    if k > 0:
+        starts.last = {int(u["id"]): (float(u["x"]), float(u["y"]), float(u["z"])) for u in recs[k - 1]["uavs"]}
+    start = starts.next(positions(inp.uavs.ids, inp.uavs.pos), recs[k])
+    sc = build_scene(frame_from_input(inp, start), recs[k], _metrics_of(results, want), cfg)
+    return fxschema.decode(fxschema.SCENE_UPDATE, sc.update.encode()), want
+
+
+def _metrics_of(path: str, slot: int) -> dict[str, Any] | None:
+    from edgesched.io.schemas import InputError
+    from edgesched.io.trace import read_json_mcap
+
+    for item in read_json_mcap(path):
+        if isinstance(item, InputError) or item[0] != "metrics":
+            continue
+        try:
+            m = json.loads(item[2])
+        except ValueError:
+            continue
+        if int(m.get("slot", -1)) == slot:
+            return m
+    return None

@@ -25,10 +25,13 @@ from edgesched.cli.serve import bus_options, make_bus_options
 @click.option("--max-messages", type=click.IntRange(min=1), default=None, help="Stop after N messages.")
 @click.option("--idle-exit", type=click.FloatRange(min=0), default=None, metavar="S",
               help="Stop after S seconds without a message (once one arrived).")
+@click.option("--scene/--no-scene", "scene", default=None,
+              help="Draw the recorded slots on the Foxglove topics `scene` + `transforms`  [default: viz.scene = on].")
 @bus_options
 @cli_errors
 def record(out: str, config_path: str | None, overrides: tuple[str, ...], keyexprs: tuple[str, ...], time_mode: str,
-           duration: float | None, max_messages: int | None, idle_exit: float | None, mode: str | None,
+           duration: float | None, max_messages: int | None, idle_exit: float | None, scene: bool | None,
+           mode: str | None,
            connect: tuple[str, ...], listen: tuple[str, ...], zenoh_config: str | None,
            multicast_scouting: bool | None) -> None:
     """Record bus traffic into OUT.mcap (JSON Schema channels) until SIGINT/SIGTERM."""
@@ -51,7 +54,7 @@ def record(out: str, config_path: str | None, overrides: tuple[str, ...], keyexp
         except zenoh.ZError as exc:
             raise click.BadParameter(f"{e!r}: {exc}", param_hint="--keys") from None
     bus = make_bus_options(mode, connect, listen, zenoh_config, multicast_scouting)
-    rec = Recorder(cfg, out, RecordOptions(exprs, time_mode, duration, max_messages, idle_exit), bus,
+    rec = Recorder(cfg, out, RecordOptions(exprs, time_mode, duration, max_messages, idle_exit, scene), bus,
                    on_skip=lambda key: click.echo(f"skipping {key}: no schema for this key", err=True))
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: rec.stop.set())
@@ -68,5 +71,6 @@ def record(out: str, config_path: str | None, overrides: tuple[str, ...], keyexp
     click.echo(f"wrote {out}: {st.messages} messages"
                + (" (" + ", ".join(f"{t} {n}" for t, n in sorted(by_topic.items())) + ")" if by_topic else "")
                + (f", {st.invalid} invalid" if st.invalid else "")
+               + (f", {st.scenes} slots drawn on `scene`" if st.scenes else "")
                + (f", skipped {sum(skipped.values())} on {len(skipped)} key(s) without schema" if skipped else ""))
     sys.stdout.flush()

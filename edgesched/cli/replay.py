@@ -21,6 +21,12 @@ from edgesched.core.contracts import StageChoice
 @click.option("--out", "out", type=click.Path(dir_okay=False), default=None,
               help="Results MCAP (channels `assignments` and `metrics`); with --publish: those received.")
 @click.option("--summary-json", type=click.Path(dir_okay=False), default=None, help="Write the summary as JSON.")
+@click.option("--scene/--no-scene", "scene", default=None,
+              help="Foxglove scene topics `scene` + `transforms` in --out  [default: viz.scene = on].")
+@click.option("--foxglove", "foxglove", metavar="[HOST:]PORT", default=None,
+              help="Live Foxglove view: Foxglove's WebSocket server on PORT (loopback unless HOST is given).")
+@click.option("--foxglove-wait", "foxglove_wait", type=click.FloatRange(min=0), default=None, metavar="S",
+              help="--foxglove: wait up to S s for a client to subscribe before the first slot  [default: viz.live_wait_s].")
 @click.option("--learn/--no-learn", default=False, show_default=True,
               help="Online DDPG learning (reward decoupling); off keeps replay deterministic.")
 @click.option("--quiet", "-q", is_flag=True, help="No per-slot lines.")
@@ -40,7 +46,7 @@ from edgesched.core.contracts import StageChoice
 @cli_errors
 def replay(trace: str, config_path: str | None, overrides: tuple[str, ...], trajectory: str, resources: str,
            offload: str, macro: str, seed: int, slots: int | None, out: str | None, summary_json: str | None,
-           learn: bool, quiet: bool, publish: bool, rate: float, fast: bool, loop: bool, timeout_s: float | None,
+           scene: bool | None, foxglove: str | None, foxglove_wait: float | None, learn: bool, quiet: bool, publish: bool, rate: float, fast: bool, loop: bool, timeout_s: float | None,
            wait_s: float | None, uavs_mode: str, mode: str | None, connect: tuple[str, ...], listen: tuple[str, ...],
            zenoh_config: str | None, multicast_scouting: bool | None) -> None:
     """Play TRACE (an MCAP file) slot by slot through the scheduler, in-process.
@@ -54,6 +60,8 @@ def replay(trace: str, config_path: str | None, overrides: tuple[str, ...], traj
     summary); 2 usage error; 1 a stage failed.
     """
     cfg = load_config(config_path, overrides)
+    if publish and (foxglove or scene):
+        raise click.UsageError("--foxglove and --scene belong to the daemon with --publish (serve --foxglove / --out)")
     if publish:
         return _publish(trace, cfg, slots, out, summary_json, quiet, rate, fast, loop, timeout_s, wait_s, uavs_mode,
                         make_bus_options(mode, connect, listen, zenoh_config, multicast_scouting))
@@ -71,12 +79,19 @@ def replay(trace: str, config_path: str | None, overrides: tuple[str, ...], traj
     def on_error(err) -> None:
         click.echo(str(err), err=True)
 
+    live = _start_live(cfg, foxglove, foxglove_wait, trace)
     try:
         summary = run_replay(trace, cfg, choice, seed=seed, slots=slots, out=out, summary_json=summary_json,
-                             on_slot=on_slot, on_error=on_error, stage_options=options)
+                             on_slot=on_slot, on_error=on_error, stage_options=options, scene=scene, live=live)
     except FileNotFoundError as exc:
         click.echo(f"Error: {exc}", err=True)
         sys.exit(EXIT_INPUT)
+    finally:
+        if live is not None:
+            live.close()
+            st = live.stats
+            click.echo(f"foxglove live view: {st.published} of {st.submitted} slots sent"
+                       + (f", {st.dropped} dropped (queue full)" if st.dropped else ""), err=True)
     click.echo(f"\nedgesched replay {trace}  [{choice.trajectory} + {choice.resources} + {choice.macro} + {choice.offload}, seed {seed}]")
     click.echo(format_table(summary))
     sys.stdout.flush()
@@ -87,6 +102,26 @@ def replay(trace: str, config_path: str | None, overrides: tuple[str, ...], traj
         click.echo(f"warning: {summary['input_errors']} input error(s) in {trace}; the slots around them were replayed",
                    err=True)
     sys.exit(code)
+
+
+def _start_live(cfg, endpoint: str | None, wait_s: float | None, trace: str):
+    """The live Foxglove view of --foxglove (None without it); waits for a client if asked."""
+    if not endpoint:
+        return None
+    from edgesched.viz.live import EndpointError, start_live
+
+    try:
+        live = start_live(cfg, endpoint, f"edgesched replay {trace}", mode="commanded")
+    except EndpointError as exc:
+        raise click.BadParameter(str(exc), param_hint="--foxglove") from None
+    except OSError as exc:
+        raise click.ClickException(str(exc)) from None
+    wait = cfg.viz.live_wait_s if wait_s is None else wait_s
+    click.echo(f"foxglove live view: {live.url}" + (f" (waiting up to {wait:g} s for a client)" if wait > 0 else ""),
+               err=True)
+    if wait > 0 and not live.wait_for_client(wait):
+        click.echo(f"foxglove live view: no client after {wait:g} s, replaying anyway", err=True)
+    return live
 
 
 def _publish(trace, cfg, slots, out, summary_json, quiet, rate, fast, loop, timeout_s, wait_s, uavs_mode, bus) -> None:

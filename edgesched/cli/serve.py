@@ -46,6 +46,10 @@ def make_bus_options(mode: str | None, connect: tuple[str, ...], listen: tuple[s
 @click.option("--out", type=click.Path(dir_okay=False), default=None,
               help="Results MCAP of what was published (channels `assignments` and `metrics`).")
 @click.option("--summary-json", type=click.Path(dir_okay=False), default=None, help="Write the run summary at exit.")
+@click.option("--scene/--no-scene", "scene", default=None,
+              help="Foxglove scene topics `scene` + `transforms` in --out  [default: viz.scene = on].")
+@click.option("--foxglove", "foxglove", metavar="[HOST:]PORT", default=None,
+              help="Live Foxglove view: Foxglove's WebSocket server on PORT (loopback unless HOST is given).")
 @click.option("--max-slots", type=click.IntRange(min=1), default=None, help="Exit 0 after serving N slots.")
 @click.option("--idle-exit", type=click.FloatRange(min=0), default=None, metavar="S",
               help="Exit 0 after S seconds without a valid state message.")
@@ -55,7 +59,7 @@ def make_bus_options(mode: str | None, connect: tuple[str, ...], listen: tuple[s
 def serve(config_path: str | None, overrides: tuple[str, ...], trajectory: str, resources: str, offload: str,
           macro: str, seed: int, mode: str | None, connect: tuple[str, ...], listen: tuple[str, ...],
           zenoh_config: str | None, multicast_scouting: bool | None, out: str | None, summary_json: str | None,
-          max_slots: int | None, idle_exit: float | None, log_level: str, quiet: bool) -> None:
+          scene: bool | None, foxglove: str | None, max_slots: int | None, idle_exit: float | None, log_level: str, quiet: bool) -> None:
     """Run the scheduler daemon on the Zenoh bus.
 
     Subscribes to <prefix>/<cell>/state/{vehicles,tasks,uavs}, runs each slot through the same
@@ -74,13 +78,19 @@ def serve(config_path: str | None, overrides: tuple[str, ...], trajectory: str, 
         Keys.from_config(cfg.bus)
     except BusError as exc:
         raise click.UsageError(str(exc)) from None
+    if foxglove:
+        from edgesched.viz.live import EndpointError, parse_endpoint
+        try:
+            parse_endpoint(foxglove, cfg.viz.live_host)
+        except EndpointError as exc:
+            raise click.BadParameter(str(exc), param_hint="--foxglove") from None
     choice = StageChoice(trajectory=trajectory, resources=resources, offload=offload, macro=macro)
     daemon = Daemon(cfg, choice, seed=seed, bus=make_bus_options(mode, connect, listen, zenoh_config, multicast_scouting),
                     opts=ServeOptions(out=out, summary_json=summary_json, max_slots=max_slots, idle_exit_s=idle_exit,
-                                      log_level=log_level, quiet=quiet))
+                                      log_level=log_level, quiet=quiet, scene=scene, foxglove=foxglove))
     try:
         code = daemon.run()
-    except BusError as exc:
+    except (BusError, OSError) as exc:
         raise click.ClickException(str(exc)) from None
     if not quiet and daemon.result:
         click.echo(f"edgesched serve {daemon.keys.base}  [{choice.trajectory} + {choice.resources} + {choice.macro} + "
