@@ -67,13 +67,18 @@ def stage_args(stages: tuple[str, str, str]) -> list[str]:
 
 
 @functools.lru_cache(maxsize=None)
-def reference(trace: str, stages: tuple[str, str, str], n: int) -> tuple[tuple[int, bytes], ...]:
-    """The in-process replay's assignments (log time, payload), as `edgesched replay` runs it."""
+def reference_file(trace: str, stages: tuple[str, str, str], n: int) -> Path:
+    """The in-process replay's results file, as `edgesched replay` writes it."""
     out = Path(tempfile.mkdtemp()) / "ref.mcap"
     choice = StageChoice(trajectory=stages[0], resources=stages[1], macro=stages[2])
     run_replay(trace, load(None, list(overrides(stages))), choice, seed=0, slots=n, out=out,
                stage_options={"resources": {"learn": False, "seed": 0}, "macro": {"mode": "replay"}})
-    return tuple(assignments(out))
+    return out
+
+
+def reference(trace: str, stages: tuple[str, str, str], n: int) -> tuple[tuple[int, bytes], ...]:
+    """The in-process replay's assignments (log time, payload)."""
+    return tuple(assignments(reference_file(trace, stages, n)))
 
 
 def assignments(path, topic: str = "assignments") -> list[tuple[int, bytes]]:
@@ -203,6 +208,8 @@ def test_serve_and_replay_publish_over_an_embedded_peer(trace, procs, tmp_path, 
     assert len(ref) == N
     assert assignments(tmp_path / "bus.mcap") == list(ref)
     assert assignments(tmp_path / "served.mcap") == list(ref)
+    # the Foxglove scenes of serve --out: the same bytes as the in-process replay's (edgesched.viz)
+    assert assignments(tmp_path / "served.mcap", "scene") == assignments(reference_file(trace, stages, N), "scene")
     assert len(assignments(tmp_path / "bus.mcap", "metrics")) == N
     pj = json.loads((tmp_path / "publish.json").read_text())
     assert pj["timeouts"] == 0 and pj["latency_ms"]["n"] == N and pj["uav_stale"] == 0
@@ -391,7 +398,10 @@ def test_record_captures_the_bus_as_a_replayable_trace(trace, procs, tmp_path):
     assert procs.wait("serve", serve) == 0, procs.log("serve")
     assert procs.wait("record", rec) == 0, procs.log("record")
     counts = Counter(top for top, *_ in (x for x in read_json_mcap(rec_path)))
-    assert counts == {"vehicles": n, "tasks": n, "uavs": n, "assignments": n, "metrics": n, "uav_command": 5 * n}
+    assert counts == {"vehicles": n, "tasks": n, "uavs": n, "assignments": n, "metrics": n, "uav_command": 5 * n,
+                      "scene": n, "transforms": n}
+    # the recorded slots drawn on the Foxglove topics: the scenes of the in-process replay
+    assert assignments(rec_path, "scene") == assignments(reference_file(trace, FAST, n), "scene")
     ref = reference(trace, FAST, n)
     assert assignments(rec_path) == list(ref)
     # the recording is a trace: same vehicles and tasks; replayed in-process it gives the same schedule

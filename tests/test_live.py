@@ -1,0 +1,155 @@
+"""The live Foxglove view: a real WebSocket client speaking Foxglove's protocol (the
+``foxglove.websocket.v1`` wire format; the SDK 0.30 server names it ``foxglove.sdk.v1``)
+against a live ``edgesched replay --foxglove``, the bounded drop-oldest queue, endpoints."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import re
+import struct
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+import websockets
+
+from edgesched.core.config import Config, load
+from edgesched.io.trace import iter_slots
+from edgesched.viz import fxschema
+from edgesched.viz.live import EndpointError, LiveView, parse_endpoint
+from edgesched.viz.scene_file import scene_slot
+
+# The Foxglove WebSocket protocol v1 (github.com/foxglove/ws-protocol): the SDK server accepts
+# the subprotocol under its new name only; the protocol itself is the same.
+SUBPROTOCOLS = ["foxglove.websocket.v1", "foxglove.sdk.v1"]
+MESSAGE_DATA = 0x01            # binary opcode: subscription id u32, log time u64, payload
+SLOTS = 3
+_exe = Path(sys.executable).with_name("edgesched")
+EXE = [str(_exe)] if _exe.exists() else [sys.executable, "-m", "edgesched"]
+
+
+async def _watch(url: str, topics: list[str], want_scenes: int, timeout: float) -> dict:
+    got: dict = {"advertised": {}, "scene": [], "metrics": [], "transforms": 0}
+    async with websockets.connect(url, subprotocols=SUBPROTOCOLS, max_size=None) as ws:
+        got["subprotocol"] = ws.subprotocol
+        sub_topic = {}
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            try:
+                msg = await asyncio.wait_for(ws.recv(), max(end - time.monotonic(), 0.01))
+            except (asyncio.TimeoutError, websockets.ConnectionClosed):
+                break
+            if isinstance(msg, str):
+                op = json.loads(msg)
+                if op["op"] == "serverInfo":
+                    got["server"] = op
+                elif op["op"] == "advertise":
+                    for ch in op["channels"]:
+                        got["advertised"][ch["topic"]] = ch
+                    subs = [{"id": i, "channelId": got["advertised"][t]["id"]} for i, t in enumerate(topics)
+                            if t in got["advertised"] and i not in sub_topic]
+                    for s in subs:
+                        sub_topic[s["id"]] = topics[s["id"]]
+                    if subs:
+                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+                continue
+            assert msg[0] == MESSAGE_DATA
+            sub_id, log_time = struct.unpack_from("<IQ", msg, 1)
+            topic, payload = sub_topic[sub_id], msg[13:]
+            if topic == "scene":
+                got["scene"].append((log_time, fxschema.decode(fxschema.SCENE_UPDATE, payload)))
+            elif topic == "metrics":
+                got["metrics"].append(json.loads(payload))
+            else:
+                fxschema.check_message(fxschema.FRAME_TRANSFORMS, payload)
+                got["transforms"] += 1
+            if len(got["scene"]) >= want_scenes and len(got["metrics"]) >= want_scenes:
+                break
+    return got
+
+
+def test_a_foxglove_client_gets_the_scene_advertised_and_one_message_per_slot(tmp_path):
+    args = ["replay", "traces/dense.mcap", "--slots", str(SLOTS), "--trajectory", "hover", "--resources", "static",
+            "--macro", "none", "--foxglove", "127.0.0.1:0", "--foxglove-wait", "60", "-q"]
+    proc = subprocess.Popen([*EXE, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            stdin=subprocess.DEVNULL)
+    try:
+        url, lines = None, []
+        for line in proc.stderr:
+            lines.append(line)
+            m = re.search(r"foxglove live view: (ws://\S+)", line)
+            if m:
+                url = m.group(1)
+                break
+        assert url and url.startswith("ws://127.0.0.1:"), "".join(lines)         # loopback by default
+        got = asyncio.run(_watch(url, ["scene", "metrics", "transforms"], SLOTS, timeout=120))
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, err
+    assert got["subprotocol"] == "foxglove.sdk.v1"
+    scene = got["advertised"]["scene"]
+    assert (scene["schemaName"], scene["encoding"], scene["schemaEncoding"]) == ("foxglove.SceneUpdate", "protobuf",
+                                                                                 "protobuf")
+    assert got["advertised"]["transforms"]["schemaName"] == "foxglove.FrameTransforms"
+    assert got["advertised"]["metrics"]["schemaName"] == "edgesched.Metrics"
+    assert got["advertised"]["assignments"]["schemaName"] == "edgesched.Assignments"
+    # one scene per slot, in order, at the slot's log time; the metrics of each slot beside it
+    slots = [s.slot for s, _ in zip(iter_slots("traces/dense.mcap"), range(SLOTS))]
+    assert [scene_slot(sc) for _, sc in got["scene"]] == slots
+    assert [t for t, _ in got["scene"]] == [s * 1_000_000_000 for s in slots]
+    assert [m["slot"] for m in got["metrics"]] == slots
+    assert {"success_rate", "objective", "mean_delay_s", "latency_ms"} <= set(got["metrics"][0])
+    assert f"{SLOTS} of {SLOTS} slots sent" in err
+
+
+class _Inp:
+    """The two fields of a SlotInput that ``submit`` reads (a stand-in: no slot is run here)."""
+
+    def __init__(self, slot: int) -> None:
+        import numpy as np
+
+        self.slot, self.t = slot, float(slot)
+        self.uavs = type("U", (), {"ids": np.array([0]), "pos": np.array([[0.0, 0.0, 60.0]])})()
+
+
+def test_submit_never_waits_and_a_full_queue_drops_the_oldest():
+    cfg = load(None, ["viz.live_queue_slots=2"])
+    live = LiveView(cfg, port=0)                   # not started: nothing drains the queue
+    rec = {"uavs": [{"id": 0, "x": 1.0, "y": 0.0, "z": 60.0}]}
+    for k in range(5):
+        live.submit(_Inp(k), rec, {"slot": k})
+    assert live.stats.submitted == 5 and live.stats.dropped == 3
+    assert [item[0].slot for item in live._q] == [3, 4]     # the newest are kept
+
+
+def test_live_view_publishes_and_stops_without_clients():
+    cfg = Config()
+    inputs = [s for s, _ in zip(iter_slots("traces/dense.mcap", cfg), range(2))]
+    from edgesched.core.contracts import StageChoice
+    from edgesched.pipeline import Pipeline
+
+    p = Pipeline(cfg, StageChoice(trajectory="hover", resources="static", macro="none"))
+    with LiveView(cfg, port=0) as live:
+        assert live.url.startswith("ws://127.0.0.1:") and live.port > 0
+        for inp in inputs:
+            res = p.run_slot(inp)
+            live.submit(inp, res.assignments, res.metrics)
+        assert live.flush(30)
+    assert live.stats.published == 2 and live.stats.errors == 0
+    assert not [t for t in threading.enumerate() if t.name == "foxglove-live" and t.is_alive()]
+
+
+def test_parse_endpoint():
+    assert parse_endpoint("8765", "127.0.0.1") == ("127.0.0.1", 8765)
+    assert parse_endpoint("0.0.0.0:9000", "127.0.0.1") == ("0.0.0.0", 9000)
+    assert parse_endpoint("[::1]:9000", "127.0.0.1") == ("::1", 9000)
+    for bad in ("", "x", "1.2.3.4:", "70000", "host:-1"):
+        with pytest.raises(EndpointError):
+            parse_endpoint(bad, "127.0.0.1")
