@@ -109,14 +109,15 @@ def test_a_foxglove_client_gets_the_scene_advertised_and_one_message_per_slot(tm
     assert f"{SLOTS} of {SLOTS} slots sent" in err
 
 
-class _Inp:
-    """The two fields of a SlotInput that ``submit`` reads (a stand-in: no slot is run here)."""
+def _slot_input(slot: int):
+    import numpy as np
 
-    def __init__(self, slot: int) -> None:
-        import numpy as np
+    from edgesched.core.types import SlotInput, Tasks, Uavs, Vehicles
 
-        self.slot, self.t = slot, float(slot)
-        self.uavs = type("U", (), {"ids": np.array([0]), "pos": np.array([[0.0, 0.0, 60.0]])})()
+    v = Vehicles(ids=np.array([1]), pos=np.array([[0.0, 50.0]]), vel=np.zeros((1, 2)), heading=np.zeros(1),
+                 road=np.zeros(1, int))
+    return SlotInput(slot, float(slot), v, Tasks(np.array([1.0]), np.array([1.0])),
+                     Uavs(np.array([0]), np.array([[0.0, 0.0, 60.0]])))
 
 
 def test_submit_never_waits_and_a_full_queue_drops_the_oldest():
@@ -124,9 +125,9 @@ def test_submit_never_waits_and_a_full_queue_drops_the_oldest():
     live = LiveView(cfg, port=0)                   # not started: nothing drains the queue
     rec = {"uavs": [{"id": 0, "x": 1.0, "y": 0.0, "z": 60.0}]}
     for k in range(5):
-        live.submit(_Inp(k), rec, {"slot": k})
+        live.submit(_slot_input(k), rec, {"slot": k})
     assert live.stats.submitted == 5 and live.stats.dropped == 3
-    assert [item[0].slot for item in live._q] == [3, 4]     # the newest are kept
+    assert live.pending_slots() == [3, 4]          # the newest are kept
 
 
 def test_live_view_publishes_and_stops_without_clients():
@@ -153,3 +154,48 @@ def test_parse_endpoint():
     for bad in ("", "x", "1.2.3.4:", "70000", "host:-1"):
         with pytest.raises(EndpointError):
             parse_endpoint(bad, "127.0.0.1")
+
+
+def test_serve_foxglove_streams_the_daemon_s_slots(tmp_path):
+    """``serve --foxglove``: a client connected before the slots arrive gets each served slot."""
+    from helpers import free_tcp_port
+
+    zport, fport = free_tcp_port(), free_tcp_port()
+    ep = f"tcp/127.0.0.1:{zport}"
+    fast = ["--trajectory", "hover", "--resources", "static", "--macro", "none", "--set", "bus.slot_deadline_ms=600000"]
+    serve = subprocess.Popen([*EXE, "serve", *fast, "--listen", ep, "--max-slots", str(SLOTS), "--foxglove",
+                              f"127.0.0.1:{fport}", "--summary-json", str(tmp_path / "serve.json"), "--quiet"],
+                             stdout=subprocess.DEVNULL, stderr=open(tmp_path / "serve.err", "w"), stdin=subprocess.DEVNULL)
+    procs = [serve]
+    try:
+        url = f"ws://127.0.0.1:{fport}"
+
+        async def connect_and_watch() -> dict:
+            end = time.monotonic() + 90
+            while True:                                  # the daemon starts its server once the stages are warm
+                try:
+                    async with websockets.connect(url, subprotocols=SUBPROTOCOLS):
+                        break
+                except (OSError, websockets.InvalidHandshake):
+                    assert time.monotonic() < end and serve.poll() is None, (tmp_path / "serve.err").read_text()
+                    await asyncio.sleep(0.2)
+            task = asyncio.create_task(_watch(url, ["scene", "metrics"], SLOTS, timeout=120))
+            await asyncio.sleep(1.0)                     # subscribed before the first slot is published
+            procs.append(subprocess.Popen([*EXE, "replay", "traces/dense.mcap", "--publish", "--fast", "--slots",
+                                           str(SLOTS), "--connect", ep, "-q"], stdout=subprocess.DEVNULL,
+                                          stderr=open(tmp_path / "publish.err", "w"), stdin=subprocess.DEVNULL))
+            return await task
+
+        got = asyncio.run(connect_and_watch())
+        assert procs[1].wait(120) == 0, (tmp_path / "publish.err").read_text()
+        assert serve.wait(120) == 0, (tmp_path / "serve.err").read_text()
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    assert [scene_slot(sc) for _, sc in got["scene"]] == list(range(SLOTS))
+    assert [m["slot"] for m in got["metrics"]] == list(range(SLOTS))
+    summary = json.loads((tmp_path / "serve.json").read_text())
+    assert summary["status"]["endpoints"]["foxglove"] == url
+    assert summary["foxglove_live"]["published"] == SLOTS and summary["foxglove_live"]["dropped"] == 0

@@ -630,7 +630,7 @@ class Daemon:
                 if self.scenes is not None:
                     self.scenes.slot(inp, res.assignments, res.metrics, t_ns)
             if self.live is not None:
-                self.live.submit(inp, res.assignments, res.metrics)
+                self.live.submit(inp, res.assignments, res.metrics, (a_bytes, m_bytes))
             self.summary.add_slot(res.metrics, len(inp.vehicles), len(inp.uavs.ids))
             last = {"slot": int(inp.slot), "latency_ms": round(float(res.timings_ms["slot"]), 3),
                     "queue_ms": round((t_start - rs.first) * 1e3, 3), "total_ms": round((t_done - rs.first) * 1e3, 3),

@@ -401,6 +401,8 @@ class VizConfig:
                               "is dropped (counted), the slot loop never waits", lo=1)
     live_client_backlog: int = c(256, IMPL, "messages", "live view: messages buffered per Foxglove client (SDK "
                                  "message_backlog_size; the oldest is dropped when full)", lo=1)
+    live_nice: int = c(10, IMPL + ": the view is best effort; under CPU contention the slot loop comes first", "",
+                       "niceness added to the live view's worker process (builds and sends the scenes)", hi=19)
     live_wait_s: float = c(0.0, IMPL, "s", "replay --foxglove: wait up to this long for a client to subscribe to the "
                            "scene before the first slot (--foxglove-wait)")
     live_flush_s: float = c(2.0, IMPL, "s", "live view: at the end, wait up to this long for queued slots to be sent")

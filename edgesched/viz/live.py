@@ -7,30 +7,39 @@ Channels (the topics of the results files, so one layout serves both): ``scene``
 objective, delay, stage latencies …; ``edgesched.Assignments``: the schedule and the macro
 actions).  Log time = the slot time, as in the files.
 
-The slot loop only calls :meth:`LiveView.submit`, which appends to a bounded queue
-(``viz.live_queue_slots``) and returns: when the queue is full the OLDEST slot is dropped and
-counted, the slot loop never waits.  One publisher thread builds the scene and hands the
-messages to the SDK, which sends them to every subscribed client (each client has its own
-bounded backlog, ``viz.live_client_backlog``, oldest dropped).  Nothing is built for a channel
-no client subscribes to.  The server binds to loopback unless a host is given.
+The slot loop only calls :meth:`LiveView.submit` (tens of µs), which never waits: it pickles
+the slot and writes it, non-blocking, to the pipe of a worker process
+(``edgesched.viz.live_worker``); what the pipe does not take at once waits in a bounded queue
+(``viz.live_queue_slots``), and when that is full the OLDEST waiting slot is dropped and
+counted.  The worker hosts the server, builds each scene and hands the messages to the SDK,
+which sends them to every subscribed client (each client has its own bounded backlog,
+``viz.live_client_backlog``, oldest dropped).  Building scenes in another process — no thread
+working in the slot loop's process (its one thread there only waits for the worker's rare events) — keeps that work off the slot loop's interpreter and,
+niced, behind it on a busy CPU.  Nothing is built for a channel no client subscribes to.  The
+server binds to loopback unless a host is given; the worker ends with its parent (end of its
+input).
 """
 
 from __future__ import annotations
 
 import collections
+import json
+import os
+import select
+import subprocess
+import sys
 import threading
 import time
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+import numpy as np
 import structlog
 
-from edgesched.core.config import Config
+from edgesched.core.config import Config, to_dict
 from edgesched.core.types import SlotInput
-from edgesched.io.schemas import dumps, schema_bytes, schema_title
-from edgesched.viz.scene import SCENE_TOPIC, TRANSFORMS_TOPIC, UavStarts, build_scene, frame_from_input, positions
-
-RECORD_TOPICS = ("metrics", "assignments")     # JSON channels of the live view (topic = schema name)
+from edgesched.viz.live_worker import decode_frame, encode_frame
+from edgesched.viz.scene import UavStarts, positions
 
 
 class EndpointError(ValueError):
@@ -60,33 +69,11 @@ def parse_endpoint(text: str, default_host: str) -> tuple[str, int]:
 class LiveStats:
     submitted: int = 0
     dropped: int = 0          # slots dropped from the full queue (oldest first)
-    published: int = 0        # slots handed to the server
-    errors: int = 0           # slots whose publishing raised (logged, the view goes on)
+    published: int = 0        # slots the worker handed to the server
+    errors: int = 0           # slots the worker could not publish (logged, the view goes on)
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
-
-
-class _Listener:
-    """Counts subscriptions to the scene channel (``wait_for_client``)."""
-
-    def __init__(self) -> None:
-        self.cv = threading.Condition()
-        self.scene_subscribers = 0
-        self.clients: set[int] = set()
-
-    def on_subscribe(self, client: Any, channel: Any) -> None:
-        with self.cv:
-            self.clients.add(int(client.id))
-            if channel.topic == SCENE_TOPIC:
-                self.scene_subscribers += 1
-            self.cv.notify_all()
-
-    def on_unsubscribe(self, client: Any, channel: Any) -> None:
-        with self.cv:
-            if channel.topic == SCENE_TOPIC:
-                self.scene_subscribers = max(self.scene_subscribers - 1, 0)
-            self.cv.notify_all()
 
 
 class LiveView:
@@ -102,38 +89,43 @@ class LiveView:
         self.starts = UavStarts(mode)
         self.stats = LiveStats()
         self.log = structlog.get_logger("edgesched.live")
-        self._q: collections.deque = collections.deque()
         self._cap = max(int(cfg.viz.live_queue_slots), 1)
-        self._cv = threading.Condition()
-        self._busy = False
+        self._out: collections.deque[bytes] = collections.deque()   # frames not yet (fully) in the pipe
+        self._head = 0                         # bytes of _out[0] already written
+        self._lock = threading.Lock()          # _out / _head (submit and flush may run on different threads)
+        self._cv = threading.Condition()       # the worker's events
+        self._fd: int | None = None
         self._closing = False
-        self._thread: threading.Thread | None = None
-        self._server: Any = None
-        self._listener = _Listener()
+        self._gone = False
+        self._proc: subprocess.Popen | None = None
+        self._reader: threading.Thread | None = None
+        self._scene_subscribers = 0
+        self._flush_seq = 0
+        self._flushed = 0
+        self._ready: int | str | None = None     # the port, or the worker's error
         self.port: int | None = None
 
     # ---------------------------------------------------------------- lifecycle
-    def start(self) -> "LiveView":
-        import foxglove
-        from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
-
-        self._ctx = foxglove.Context()
-        self._scene = SceneUpdateChannel(SCENE_TOPIC, context=self._ctx)
-        self._tf = FrameTransformsChannel(TRANSFORMS_TOPIC, context=self._ctx)
-        self._records = {t: foxglove.Channel(t, schema=foxglove.Schema(name=schema_title(t), encoding="jsonschema",
-                                                                       data=schema_bytes(t)),
-                                             message_encoding="json", context=self._ctx)
-                         for t in RECORD_TOPICS}
-        try:
-            self._server = foxglove.start_server(name=self.name, host=self.host, port=self.requested_port,
-                                                 context=self._ctx, server_listener=self._listener,
-                                                 message_backlog_size=int(self.cfg.viz.live_client_backlog))
-        except Exception as exc:  # noqa: BLE001 - the SDK raises its own error types
-            raise OSError(f"cannot start the Foxglove server on {self.host}:{self.requested_port}: {exc}") from None
-        self.port = int(self._server.port)
-        self._thread = threading.Thread(target=self._run, name="foxglove-live", daemon=True)
-        self._thread.start()
-        self.log.info("foxglove_live", url=self.url, queue_slots=self._cap)
+    def start(self, timeout_s: float = 60.0) -> "LiveView":
+        """Start the worker process and its server; returns once it listens (``port``)."""
+        self._proc = subprocess.Popen([sys.executable, "-m", "edgesched.viz.live_worker"], stdin=subprocess.PIPE,
+                                      stdout=subprocess.PIPE, stderr=None, env=os.environ.copy(), bufsize=0)
+        self._reader = threading.Thread(target=self._read, name="foxglove-live-events", daemon=True)
+        self._reader.start()
+        self._fd = self._proc.stdin.fileno()
+        os.set_blocking(self._fd, False)
+        self._control({"config": to_dict(self.cfg), "host": self.host, "port": self.requested_port,
+                       "name": self.name, "backlog": int(self.cfg.viz.live_client_backlog)}, timeout_s)
+        end = time.monotonic() + timeout_s
+        with self._cv:
+            while self._ready is None and time.monotonic() < end:
+                self._cv.wait(end - time.monotonic())
+        if not isinstance(self._ready, int):
+            why = self._ready or f"no answer after {timeout_s:g} s"
+            self._kill()
+            raise OSError(f"cannot start the Foxglove server on {self.host}:{self.requested_port}: {why}")
+        self.port = self._ready
+        self.log.info("foxglove_live", url=self.url, queue_slots=self._cap, worker_pid=self._proc.pid)
         return self
 
     @property
@@ -144,44 +136,57 @@ class LiveView:
     def wait_for_client(self, timeout_s: float) -> bool:
         """Block until a client subscribes to the scene (True) or ``timeout_s`` passes (False)."""
         end = time.monotonic() + max(float(timeout_s), 0.0)
-        with self._listener.cv:
-            while self._listener.scene_subscribers == 0:
+        with self._cv:
+            while self._scene_subscribers == 0:
                 left = end - time.monotonic()
-                if left <= 0:
+                if left <= 0 or self._proc is None or self._proc.poll() is not None:
                     return False
-                self._listener.cv.wait(left)
+                self._cv.wait(min(left, 0.5))
         return True
 
     def flush(self, timeout_s: float) -> bool:
-        """Wait until every submitted slot is handed to the server (True) or ``timeout_s``."""
+        """Wait until the worker has published every slot submitted so far (True) or ``timeout_s``."""
         end = time.monotonic() + max(float(timeout_s), 0.0)
+        if self._proc is None or self._gone:
+            return False
+        self._flush_seq += 1
+        mark = self._flush_seq
+        if not self._control(("flush", mark), end - time.monotonic()):
+            return False
         with self._cv:
-            while self._q or self._busy:
+            while self._flushed < mark:
                 left = end - time.monotonic()
-                if left <= 0:
+                if left <= 0 or self._proc.poll() is not None:
                     return False
-                self._cv.wait(left)
+                self._cv.wait(min(left, 0.5))
         return True
 
     def close(self, flush_s: float | None = None) -> None:
-        """Flush (``viz.live_flush_s``), give connected clients a moment to receive what the
-        server holds for them, stop the publisher thread and the server."""
+        """Flush (``viz.live_flush_s``), stop the worker (it gives connected clients a moment to
+        receive what its server holds for them)."""
         budget = self.cfg.viz.live_flush_s if flush_s is None else flush_s
-        t0 = time.monotonic()
-        if self._thread is not None:
-            self.flush(budget)
-        with self._cv:
-            self._closing = True
-            self._q.clear()
-            self._cv.notify_all()
-        if self._thread is not None:
-            self._thread.join(timeout=max(budget, 0.1))
-        if self._server is not None:
-            if self._listener.clients:
-                time.sleep(min(0.25, max(budget - (time.monotonic() - t0), 0.0)))
-            self._server.stop()
-            self._server = None
+        if self._proc is None:
+            return
+        self.flush(budget)
+        self._closing = True
+        self._control(("stop", None), 1.0)
+        try:
+            self._proc.stdin.close()
+        except OSError:
+            pass
+        try:
+            self._proc.wait(timeout=max(budget, 1.0) + 5.0)
+        except subprocess.TimeoutExpired:
+            self._kill()
+        if self._reader is not None:
+            self._reader.join(timeout=2.0)
+        self._proc = None
         self.log.info("foxglove_live_stopped", **self.stats.as_dict())
+
+    def _kill(self) -> None:
+        if self._proc is not None and self._proc.poll() is None:
+            self._proc.kill()
+            self._proc.wait()
 
     def __enter__(self) -> "LiveView":
         return self.start()
@@ -190,54 +195,92 @@ class LiveView:
         self.close()
 
     # ---------------------------------------------------------------- the slot loop's side
-    def submit(self, inp: SlotInput, assignments: Mapping[str, Any], metrics: Mapping[str, Any]) -> None:
-        """Queue a slot for publishing; never blocks (a full queue drops its oldest slot)."""
+    def submit(self, inp: SlotInput, assignments: Mapping[str, Any], metrics: Mapping[str, Any],
+               payloads: tuple[bytes, bytes] | None = None) -> None:
+        """Hand a slot to the worker; never blocks.  The slot is pickled and written to the
+        worker's pipe as far as it takes it (non-blocking); what does not fit waits here, at most
+        ``viz.live_queue_slots`` slots — beyond, the oldest waiting slot is dropped (counted).
+        ``payloads``: the records' JSON bytes when the caller has them already (serve: as
+        published), sent instead of the dicts."""
+        if self._closing or self._gone:
+            return
         start = self.starts.next(positions(inp.uavs.ids, inp.uavs.pos), assignments)
-        with self._cv:
-            if self._closing:
-                return
-            if len(self._q) >= self._cap:
-                self._q.popleft()
-                self.stats.dropped += 1
-            self._q.append((inp, start, assignments, metrics))
+        v = inp.vehicles
+        recs = (bytes(payloads[0]), bytes(payloads[1])) if payloads is not None else (assignments, metrics)
+        frame = encode_frame(("slot", (int(inp.slot), float(inp.t), np.asarray(v.ids), np.asarray(v.pos, float),
+                                       np.asarray(v.heading, float), start, *recs)))
+        with self._lock:
+            self._out.append(frame)
             self.stats.submitted += 1
-            self._cv.notify()
+            while len(self._out) > self._cap:
+                del self._out[1 if self._head else 0]     # the oldest not yet started
+                self.stats.dropped += 1
+            self._pump()
 
-    # ---------------------------------------------------------------- the publisher thread
-    def _run(self) -> None:
-        while True:
-            with self._cv:
-                while not self._q and not self._closing:
-                    self._cv.wait()
-                if self._closing:
-                    return
-                item = self._q.popleft()
-                self._busy = True
+    # ---------------------------------------------------------------- the pipe
+    def _pump(self) -> bool:
+        """Write queued frames while the pipe takes them (caller holds ``_lock``); True when
+        everything is written."""
+        while self._out:
+            if self._fd is None:
+                return False
+            buf = memoryview(self._out[0])[self._head:]
             try:
-                self._publish(*item)
-                ok = True
-            except Exception as exc:  # noqa: BLE001 - the view must not take the daemon down
-                ok = False
-                self.log.error("foxglove_live_error", error=f"{type(exc).__name__}: {exc}")
-            with self._cv:
-                self._busy = False
-                if ok:
-                    self.stats.published += 1
-                else:
-                    self.stats.errors += 1
-                self._cv.notify_all()
+                n = os.write(self._fd, buf)
+            except BlockingIOError:
+                return False
+            except OSError as exc:                  # the worker is gone: the view ends, the slot loop goes on
+                self._gone = True
+                self._out.clear()
+                self.log.error("foxglove_live_worker_gone", error=str(exc))
+                return False
+            self._head += n
+            if self._head < len(self._out[0]):
+                return False
+            self._out.popleft()
+            self._head = 0
+        return True
 
-    def _publish(self, inp: SlotInput, start: Mapping[int, tuple[float, float, float]],
-                 assignments: Mapping[str, Any], metrics: Mapping[str, Any]) -> None:
-        t_ns = int(round(float(inp.t) * 1e9))
-        if self._scene.has_sinks() or self._tf.has_sinks():
-            scene = build_scene(frame_from_input(inp, start), assignments, metrics, self.cfg)
-            self._tf.log(scene.transforms, log_time=t_ns)
-            self._scene.log(scene.update, log_time=t_ns)
-        for topic, rec in (("metrics", metrics), ("assignments", assignments)):
-            ch = self._records[topic]
-            if ch.has_sinks():
-                ch.log(dumps(rec), log_time=t_ns)
+    def _control(self, obj: Any, timeout_s: float) -> bool:
+        """Write everything queued, then ``obj`` (never dropped), waiting up to ``timeout_s``."""
+        end = time.monotonic() + max(timeout_s, 0.0)
+        with self._lock:
+            self._out.append(encode_frame(obj))
+            while not self._pump():
+                if self._gone or self._fd is None or time.monotonic() >= end:
+                    return False
+                select.select([], [self._fd], [], min(max(end - time.monotonic(), 0.0), 0.05))
+        return True
+
+    def _read(self) -> None:
+        """The worker's events (JSON lines on its stdout)."""
+        assert self._proc is not None and self._proc.stdout is not None
+        for line in self._proc.stdout:
+            try:
+                ev = json.loads(line)
+            except ValueError:
+                continue
+            with self._cv:
+                if "ready" in ev:
+                    self._ready = int(ev["ready"])
+                elif "error" in ev:
+                    self._ready = str(ev["error"])
+                elif "scene_subscribers" in ev:
+                    self._scene_subscribers = int(ev["scene_subscribers"])
+                if "published" in ev:
+                    self.stats.published, self.stats.errors = int(ev["published"]), int(ev["errors"])
+                if "flushed" in ev:
+                    self._flushed = max(self._flushed, int(ev["flushed"]))
+                self._cv.notify_all()
+        with self._cv:
+            if self._ready is None:
+                self._ready = "the worker exited"
+            self._cv.notify_all()
+
+    def pending_slots(self) -> list[int]:
+        """Slots waiting in this process (not yet taken by the worker's pipe)."""
+        with self._lock:
+            return [int(decode_frame(f)[1][0]) for f in self._out if decode_frame(f)[0] == "slot"]
 
 
 def start_live(cfg: Config, endpoint: str | None, name: str, mode: str) -> LiveView | None:

@@ -291,38 +291,48 @@ def build_scene(frame: SceneFrame, assignments: Mapping[str, Any], metrics: Mapp
                                          top_scale=1.0, color=rgba(col, v.disc_alpha))],
             metadata=_kv(uav=uid, radius_m=round(r, 3)))
 
-    # vehicles and their links
+    # vehicles and their links (the hot loop: ~50 entities a slot, kept lean)
     grid = grid_of(assignments, cfg)
     by_id = {int(e["id"]): e for e in assignments.get("vehicles", ())}
     ln, wd, ht = (float(x) for x in v.vehicle_size_m)
+    size = Vector3(x=ln, y=wd, z=ht)
+    colour = {o: rgba(outcome_colour(o, cfg)) for o in (None, "served", "late", "failed")}
+    c_v2i, c_g2a = rgba(v.colour_v2i, 0.8), rgba(v.colour_g2a, 0.8)
+    p_bs = _pt(bs_top)
+    p_uav = {u: _pt(p) for u, p in cmd.items()}
+    strip = LinePrimitiveLineType.LineStrip
     counts = {"served": 0, "late": 0, "failed": 0}
     tasks = 0
+    xs, ys = frame.vehicle_pos[:, 0].tolist(), frame.vehicle_pos[:, 1].tolist()
+    half = (frame.vehicle_heading * 0.5).tolist()
     for i, vid in enumerate(frame.vehicle_ids.tolist()):
-        x, y = float(frame.vehicle_pos[i, 0]), float(frame.vehicle_pos[i, 1])
-        e = by_id.get(int(vid), {})
-        outcome = outcome_of(e) if e else None
+        x, y = xs[i], ys[i]
+        e = by_id.get(vid)
+        if e is None:
+            outcome, sh, uav, meta = None, {"v2i": 0.0, "g2a": 0.0}, None, [KeyValuePair(key="outcome", value="no task")]
+        else:
+            outcome, sh, uav = outcome_of(e), link_shares(e, grid), e.get("uav")
+            meta = [KeyValuePair(key="outcome", value=outcome or "no task"),
+                    KeyValuePair(key="task_mb", value=f"{e.get('size_mb', 0.0):g}"),
+                    KeyValuePair(key="uav", value="" if uav is None else str(uav)),
+                    KeyValuePair(key="share_v2i", value=f"{sh['v2i']:.6g}"),
+                    KeyValuePair(key="share_g2a", value=f"{sh['g2a']:.6g}"),
+                    KeyValuePair(key="t_sim_s", value=f"{e.get('t_sim_s', 0.0):g}")]
         if outcome is not None:
             tasks += 1
             counts[outcome] += 1
-        shares = link_shares(e, grid) if e else {"v2i": 0.0, "g2a": 0.0}
-        top = (x, y, ht)
+        top = Point3(x=x, y=y, z=ht)
         lines = []
-        if shares["v2i"] > 0:
-            lines.append(LinePrimitive(type=LinePrimitiveLineType.LineStrip, pose=_ORIGIN,
-                                       thickness=link_width(shares["v2i"], cfg), points=[_pt(top), _pt(bs_top)],
-                                       color=rgba(v.colour_v2i, 0.8)))
-        uav = e.get("uav")
-        if uav is not None and int(uav) in cmd and shares["g2a"] > 0:
-            lines.append(LinePrimitive(type=LinePrimitiveLineType.LineStrip, pose=_ORIGIN,
-                                       thickness=link_width(shares["g2a"], cfg), points=[_pt(top), _pt(cmd[int(uav)])],
-                                       color=rgba(v.colour_g2a, 0.8)))
-        put(f"vehicle/{vid}",
-            cubes=[CubePrimitive(pose=_pose(x, y, ht / 2, _yaw(float(frame.vehicle_heading[i]))),
-                                 size=Vector3(x=ln, y=wd, z=ht), color=rgba(outcome_colour(outcome, cfg)))],
-            lines=lines,
-            metadata=_kv(id=int(vid), outcome=outcome or "no task", task_mb=e.get("size_mb"), uav=uav,
-                         share_v2i=round(shares["v2i"], 6), share_g2a=round(shares["g2a"], 6), t_sim_s=e.get("t_sim_s"),
-                         deadline_met=None if e.get("success") is None else str(bool(e["success"])).lower()))
+        if sh["v2i"] > 0:
+            lines.append(LinePrimitive(type=strip, pose=_ORIGIN, thickness=link_width(sh["v2i"], cfg),
+                                       points=[top, p_bs], color=c_v2i))
+        if uav is not None and sh["g2a"] > 0 and int(uav) in p_uav:
+            lines.append(LinePrimitive(type=strip, pose=_ORIGIN, thickness=link_width(sh["g2a"], cfg),
+                                       points=[top, p_uav[int(uav)]], color=c_g2a))
+        h = half[i]
+        pose = Pose(position=Vector3(x=x, y=y, z=ht / 2), orientation=Quaternion(z=math.sin(h), w=math.cos(h)))
+        put(f"vehicle/{vid}", cubes=[CubePrimitive(pose=pose, size=size, color=colour[outcome])], lines=lines,
+            metadata=meta)
 
     hud = (f"slot {frame.slot} · tasks {tasks} · served {counts['served']} · late {counts['late']} · "
            f"failed {counts['failed']}")

@@ -193,7 +193,7 @@ def _legend(cfg: Config) -> list[Any]:
             Line2D([], [], color=u, marker="o", ls="none", ms=8, mec="#333333", label="UAV at the slot's start"),
             Line2D([], [], color=u, marker=r"$\rightarrow$", ls="none", ms=10, label="move to its commanded position"),
             Patch(facecolor=to_rgba(u, v.disc_alpha), edgecolor=u, label="coverage disc, radius z·tan θmax"),
-            Line2D([], [], color="#333333", marker="^", ls="none", ms=8, label="BS")]
+            Line2D([], [], color="#333333", marker="o", ls="none", ms=7, label="BS (mast top)")]
 
 
 def plot_scene(out: str | Path, scene: Mapping[str, Any], cfg: Config, title: str | None = None) -> Path:
@@ -232,5 +232,5 @@ def plot_scene(out: str | Path, scene: Mapping[str, Any], cfg: Config, title: st
                fontsize=7.5, frameon=False)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, format="png", dpi=90, metadata={"Software": None})
+    fig.savefig(out, format="png", dpi=90, metadata={"Software": None}, pil_kwargs={"optimize": True})
     return out
