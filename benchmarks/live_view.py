@@ -1,6 +1,6 @@
 """What the live Foxglove view adds to a slot: slot-loop time with and without it, in one run.
 
-    python benchmarks/live_view.py [--trace traces/dense.mcap] [--slots 300]
+    python benchmarks/live_view.py [--trace traces/dense.mcap] [--slots 600]
         [--trajectory socp --resources ddpg --macro heuristic] [--json benchmarks/results/live_view.json]
 
 Two pipelines with the same stages and seed schedule the same slots, slot by slot (which one
@@ -12,7 +12,9 @@ transforms, metrics, assignments), and the view is handed the previous slot
 sending that scene all run alongside the slot, as when slots run back to back.  ``without``:
 ``run_slot`` alone, the view idle (it is flushed, untimed, after each ``with`` slot).  In
 ``serve`` slots come every Δt and the view works in the idle time in between.  Prints a table
-(medians, p99, the paired per-slot difference) and writes JSON.
+(medians, p99, the paired per-slot difference) and writes JSON.  The target (≤ 1 ms p50 added
+to a slot) is judged on the median of the per-slot differences: the difference of the two
+medians also moves with the load other jobs put on the machine between the two timings.
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ from edgesched.viz.live import LiveView
 SUBPROTOCOLS = ["foxglove.websocket.v1", "foxglove.sdk.v1"]
 
 
-def client_main(url: str, subscribed: Any, stop: Any, counts: Any, nice: int) -> None:
+def client_main(url: str, subscribed: Any, stop: Any, counts: Any, nice: int, policy: str) -> None:
     """A Foxglove WebSocket client (its own process, as the Foxglove app is) subscribed to
     every advertised channel; counts the messages per topic into ``counts``."""
     import websockets
@@ -50,7 +52,7 @@ def client_main(url: str, subscribed: Any, stop: Any, counts: Any, nice: int) ->
     if nice:
         from edgesched.viz.live_worker import be_nice
 
-        be_nice(nice)            # as the worker: nicer and a batch task
+        be_nice(nice, policy)    # as the worker
 
     async def run() -> None:
         async with websockets.connect(url, subprotocols=SUBPROTOCOLS, max_size=None) as ws:
@@ -81,19 +83,21 @@ def pct(xs: list[float], q: float) -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trace", default="traces/dense.mcap")
-    ap.add_argument("--slots", type=int, default=300)
+    ap.add_argument("--slots", type=int, default=600)
     ap.add_argument("--trajectory", default="socp")
     ap.add_argument("--resources", default="ddpg")
     ap.add_argument("--macro", default="heuristic")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--client-nice", type=int, default=0,
                     help="> 0: run the client process (the Foxglove app, in deployment on another machine) that much "
-                         "nicer and as a batch task, as the worker")
+                         "nicer and under the worker's scheduling policy")
     ap.add_argument("--serve-path", action="store_true",
                     help="submit the records' JSON bytes, as serve does (default: the dicts, as replay does)")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="config override, e.g. --set viz.live_policy=idle")
     ap.add_argument("--json", default="benchmarks/results/live_view.json")
     args = ap.parse_args()
-    cfg = load(None)
+    cfg = load(None, args.overrides)
     choice = StageChoice(trajectory=args.trajectory, resources=args.resources, macro=args.macro)
     opts = {"resources": {"learn": False, "seed": args.seed}, "macro": {"mode": "replay"}}
     with_live = Pipeline(cfg, choice, seed=args.seed, stage_options=opts)
@@ -102,13 +106,13 @@ def main() -> int:
     mp = multiprocessing.get_context("spawn")
     manager = mp.Manager()
     subscribed, stop, counts = mp.Event(), mp.Event(), manager.dict()
-    client = mp.Process(target=client_main, args=(live.url, subscribed, stop, counts, args.client_nice), daemon=True)
+    client = mp.Process(target=client_main, args=(live.url, subscribed, stop, counts, args.client_nice, cfg.viz.live_policy), daemon=True)
     client.start()
     if not subscribed.wait(60) or not live.wait_for_client(30):
         print("no client subscribed", file=sys.stderr)
         return 1
-    inputs = [s for s, _ in zip((x for x in iter_slots(args.trace, cfg) if not isinstance(x, Exception)),
-                                range(args.slots))]
+    trace = [x for x in iter_slots(args.trace, cfg) if not isinstance(x, Exception)]
+    inputs = [trace[k % len(trace)] for k in range(args.slots)]      # more slots than the trace: it starts over
     t_with, t_without, t_submit = [], [], []
     load_before = os.getloadavg()
     t0 = time.perf_counter()
@@ -165,9 +169,12 @@ def main() -> int:
     print(f"{'':<36} {'p50':>10} {'p99':>10}")
     for name, p50, p99, unit in rows:
         print(f"{name:<36} {p50:>10.3f} {p99:>10.3f} {unit}")
-    target = added_p50 <= 1.0
-    print(f"target: live view adds <= 1 ms p50 to a slot: {'met' if target else 'MISSED'} ({added_p50:+.3f} ms)")
-    out = {"client_nice": args.client_nice, "worker_nice": cfg.viz.live_nice, "trace": args.trace, "slots": len(inputs), "stages": choice.as_dict(), "wall_s": wall, "mode": mode,
+    paired_p50 = statistics.median(paired)
+    target = paired_p50 <= 1.0
+    print(f"target: live view adds <= 1 ms p50 to a slot (median of the per-slot differences): "
+          f"{'met' if target else 'MISSED'} ({paired_p50:+.3f} ms; difference of the two medians {added_p50:+.3f} ms)")
+    out = {"client_nice": args.client_nice, "worker_nice": cfg.viz.live_nice, "worker_policy": cfg.viz.live_policy,
+           "trace": args.trace, "slots": len(inputs), "stages": choice.as_dict(), "wall_s": wall, "mode": mode,
            "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform(),
                        "loadavg_1min_before_after": [load_before[0], load_after[0]]},
            "slot_ms": {"without": {"p50": statistics.median(t_without), "p99": pct(t_without, 99)},

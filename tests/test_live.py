@@ -74,7 +74,8 @@ async def _watch(url: str, topics: list[str], want_scenes: int, timeout: float) 
 
 def test_a_foxglove_client_gets_the_scene_advertised_and_one_message_per_slot(tmp_path):
     args = ["replay", "traces/dense.mcap", "--slots", str(SLOTS), "--trajectory", "hover", "--resources", "static",
-            "--macro", "none", "--foxglove", "127.0.0.1:0", "--foxglove-wait", "60", "-q"]
+            "--macro", "none", "--foxglove", "127.0.0.1:0", "--foxglove-wait", "60", "-q",
+            "--set", "viz.live_flush_s=60"]          # a busy machine may keep the (idle-priority) worker waiting
     proc = subprocess.Popen([*EXE, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             stdin=subprocess.DEVNULL)
     try:
@@ -162,7 +163,8 @@ def test_serve_foxglove_streams_the_daemon_s_slots(tmp_path):
 
     zport, fport = free_tcp_port(), free_tcp_port()
     ep = f"tcp/127.0.0.1:{zport}"
-    fast = ["--trajectory", "hover", "--resources", "static", "--macro", "none", "--set", "bus.slot_deadline_ms=600000"]
+    fast = ["--trajectory", "hover", "--resources", "static", "--macro", "none", "--set", "bus.slot_deadline_ms=600000",
+            "--set", "viz.live_flush_s=60"]
     serve = subprocess.Popen([*EXE, "serve", *fast, "--listen", ep, "--max-slots", str(SLOTS), "--foxglove",
                               f"127.0.0.1:{fport}", "--summary-json", str(tmp_path / "serve.json"), "--quiet"],
                              stdout=subprocess.DEVNULL, stderr=open(tmp_path / "serve.err", "w"), stdin=subprocess.DEVNULL)

@@ -86,8 +86,11 @@ def info(path: str, as_json: bool) -> None:
         click.echo(f"  load      {mm(d['load_mb'], ' Mb')}")
         click.echo("  topics")
         for topic, t in sorted(d["topics"].items()):
-            note = "" if t["schema_current"] else "  (differs from the installed schema)"
-            click.echo(f"    {topic:<12} {t['messages']:>6} msgs  {t['schema']} v{t['schema_version']} "
+            ours = t["schema_current_version"] is not None
+            note = "" if t["schema_current"] or not ours else "  (differs from the installed schema)"
+            version = f" v{t['schema_version']}" if ours else (
+                "  (Foxglove's schema)" if str(t["schema"]).startswith("foxglove.") else "  (not an edgesched schema)")
+            click.echo(f"    {topic:<12} {t['messages']:>6} msgs  {t['schema']}{version} "
                        f"[{t['schema_encoding']}/{t['message_encoding']}]{note}")
         click.echo("  metadata")
         for name, rec in sorted(d["metadata"].items()):

@@ -403,6 +403,10 @@ class VizConfig:
                                  "message_backlog_size; the oldest is dropped when full)", lo=1)
     live_nice: int = c(10, IMPL + ": the view is best effort; under CPU contention the slot loop comes first", "",
                        "niceness added to the live view's worker process (builds and sends the scenes)", hi=19)
+    live_policy: str = c("idle", IMPL + ": an idle task gives way at once to any other (benchmarks/live_view.py, median "
+                         "of the per-slot differences: idle +0.1…0.6 ms a slot, batch +1.3…1.4 ms, 2 CPUs at load 4); "
+                         "on a saturated machine the view may then lag and drop slots — batch gives it a share", "",
+                         "Linux scheduling policy of the live view's worker: idle | batch | other")
     live_wait_s: float = c(0.0, IMPL, "s", "replay --foxglove: wait up to this long for a client to subscribe to the "
                            "scene before the first slot (--foxglove-wait)")
     live_flush_s: float = c(2.0, IMPL, "s", "live view: at the end, wait up to this long for queued slots to be sent")
@@ -572,6 +576,7 @@ def _viz_checks(v: VizConfig) -> list[tuple[bool, str]]:
            for k in ("colour_served", "colour_late", "colour_failed", "colour_idle", "colour_v2i", "colour_g2a")]
     out.append((bool(v.uav_colours) and all(isinstance(x, str) and hexc.match(x) for x in v.uav_colours),
                 "viz.uav_colours must be a non-empty list of colours #rrggbb"))
+    out.append((v.live_policy in ("idle", "batch", "other"), "viz.live_policy must be idle, batch or other"))
     out.append((len(v.vehicle_size_m) == 3 and all(isinstance(x, float) and x > 0 for x in v.vehicle_size_m),
                 "viz.vehicle_size_m must be [length, width, height], each > 0"))
     out.append((len(v.link_width_m) == 2 and all(isinstance(x, float) and x > 0 for x in v.link_width_m)

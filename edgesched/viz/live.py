@@ -207,8 +207,9 @@ class LiveView:
         start = self.starts.next(positions(inp.uavs.ids, inp.uavs.pos), assignments)
         v = inp.vehicles
         recs = (bytes(payloads[0]), bytes(payloads[1])) if payloads is not None else (assignments, metrics)
-        frame = encode_frame(("slot", (int(inp.slot), float(inp.t), np.asarray(v.ids), np.asarray(v.pos, float),
-                                       np.asarray(v.heading, float), start, *recs)))
+        arrays = (np.ascontiguousarray(v.ids, np.int64).tobytes(), np.ascontiguousarray(v.pos, np.float64).tobytes(),
+                  np.ascontiguousarray(v.heading, np.float64).tobytes())      # raw bytes pickle fastest
+        frame = encode_frame(("slot", (int(inp.slot), float(inp.t), *arrays, start, *recs)))
         with self._lock:
             self._out.append(frame)
             self.stats.submitted += 1

@@ -3,9 +3,11 @@ sent into the scene and the JSON records (``python -m edgesched.viz.live_worker`
 :class:`edgesched.viz.live.LiveView`; not a command of its own).
 
 Its own process, so building and encoding scenes runs on another core and never holds the
-slot loop's interpreter; it runs ``viz.live_nice`` steps nicer and as a batch task, so that when the
-cores are busy the slot loop comes first (the view is best effort: its queue drops the oldest slot).  stdin: frames ``<u32 length><pickle>`` — first the start request
-``{"config": …, "host": …, "port": …, "name": …, "backlog": …}``, then ``("slot", item)``,
+slot loop's interpreter; it runs ``viz.live_nice`` steps nicer and under the ``viz.live_policy`` scheduling policy
+(idle by default), so that when the cores are busy the slot loop comes first (the view is best effort: its queue drops the oldest slot).  stdin: frames ``<u32 length><pickle>`` — first the start request
+``{"config": …, "host": …, "port": …, "name": …, "backlog": …}``, then ``("slot", item)`` (the
+vehicles' ids, positions and headings as raw int64 / float64 bytes, the UAV start positions,
+the assignments and metrics records as dicts or JSON bytes),
 ``("flush", n)``, ``("stop", None)``; end of input = stop.  stdout: one JSON object per line —
 ``{"ready": port}`` or ``{"error": …}``, ``{"scene_subscribers": n, "clients": n}``,
 ``{"flushed": n, "published": …, "errors": …}``, ``{"stopped": …}``.  Log lines go to stderr.
@@ -79,20 +81,22 @@ class _Listener:
             self._report()
 
 
-def be_nice(nice: int) -> None:
-    """Lower this process's CPU priority: ``nice`` steps, and the SCHED_BATCH policy, under which
-    a waking task does not preempt a running one (the slot loop keeps its CPU when the worker
-    wakes up for a slot)."""
-    if nice <= 0:
-        return
-    try:
-        os.nice(nice)
-    except OSError:
-        pass
-    try:
-        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
-    except (AttributeError, OSError):
-        pass
+def be_nice(nice: int, policy: str = "idle") -> None:
+    """Lower this process's CPU priority: ``nice`` steps, and the scheduling ``policy`` —
+    ``idle`` (SCHED_IDLE: it gives way at once to any other task, so the slot loop never waits
+    for it), ``batch`` (SCHED_BATCH: a waking task does not preempt a running one, but it gets a
+    share of a busy CPU) or ``other`` (unchanged)."""
+    if nice > 0:
+        try:
+            os.nice(nice)
+        except OSError:
+            pass
+    pol = {"batch": "SCHED_BATCH", "idle": "SCHED_IDLE"}.get(policy)
+    if pol and hasattr(os, pol):
+        try:
+            os.sched_setscheduler(0, getattr(os, pol), os.sched_param(0))
+        except OSError:
+            pass
 
 
 def main() -> int:
@@ -102,9 +106,11 @@ def main() -> int:
     if not isinstance(req, dict):
         out.send(error="no start request")
         return 2
-    be_nice(int(req["config"].get("viz", {}).get("live_nice", 0)))    # first: the server's threads inherit it
+    viz = req["config"].get("viz", {})
+    be_nice(int(viz.get("live_nice", 0)), str(viz.get("live_policy", "idle")))   # first: the server's threads inherit it
 
     import foxglove
+    import numpy as np
     from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
 
     from edgesched.core.config import from_dict
@@ -139,6 +145,9 @@ def main() -> int:
                 continue
             try:
                 slot, t, ids, pos, heading, start, assignments, metrics = body     # records: dicts or JSON bytes
+                ids = np.frombuffer(ids, np.int64)
+                pos = np.frombuffer(pos, np.float64).reshape(-1, 2)
+                heading = np.frombuffer(heading, np.float64)
                 t_ns = int(round(float(t) * 1e9))
                 if scene_ch.has_sinks() or tf_ch.has_sinks():
                     a, m = (json.loads(x) if isinstance(x, bytes) else x for x in (assignments, metrics))
