@@ -201,3 +201,16 @@ def test_serve_foxglove_streams_the_daemon_s_slots(tmp_path):
     summary = json.loads((tmp_path / "serve.json").read_text())
     assert summary["status"]["endpoints"]["foxglove"] == url
     assert summary["foxglove_live"]["published"] == SLOTS and summary["foxglove_live"]["dropped"] == 0
+
+
+def test_bad_foxglove_options_are_usage_errors():
+    from click.testing import CliRunner
+
+    from edgesched.cli import main as cli_main
+
+    r = CliRunner().invoke(cli_main, ["replay", "traces/dense.mcap", "--slots", "1", "--foxglove", "localhost:x"])
+    assert r.exit_code == 2 and "--foxglove" in r.output
+    r = CliRunner().invoke(cli_main, ["replay", "traces/dense.mcap", "--publish", "--foxglove", "8765"])
+    assert r.exit_code == 2 and "--publish" in r.output
+    r = CliRunner().invoke(cli_main, ["serve", "--foxglove", "99999"])
+    assert r.exit_code == 2 and "port" in r.output
