@@ -9,6 +9,7 @@ call it, so they all schedule a slot the same way.  Everything that goes into th
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -29,6 +30,7 @@ from edgesched.core.contracts import (
 )
 from edgesched.core.rng import slot_rng
 from edgesched.core.types import Allocation, Links, OffloadSolution, Outcome, SlotInput, TrajectoryResult
+from edgesched.macro.checker import check
 from edgesched.macro.registry import POLICIES as MACRO
 from edgesched.model.channels import allocation_rates, dbm_to_w
 from edgesched.model.energy import flight_energy
@@ -191,8 +193,21 @@ class Pipeline:
             else:
                 prev = plain
         without_macro = min((c for c in candidates if not c.label.startswith("macro")), key=lambda c: c.outcome.objective)
+        if cfg.pipeline.final == "best" and cfg.pipeline.action_prefixes and changed and len(macro.actions) > 1:
+            # the macro stage's accepted actions are an ordered plan: each shorter prefix of it
+            # is a candidate too (the checker re-applies it; same Q̂ as the whole plan's LP)
+            minp = MacroInput(inp.slot, veh.ids, size, tasks.deadline_s, links, self.uav_ids, alloc, rates,
+                              drl.solution, drl.outcome)
+            for k in range(1, len(macro.actions)):
+                part = check(macro.actions[:k], minp, cfg).alloc
+                kprob, krates = self._problem(inp, links, part, e_flight)
+                candidates.append(self._solve(f"macro-prefix{k}", kprob, krates, part, q_prev, lp_ms, warm=drl.solution))
         if cfg.pipeline.final == "best":    # never worse than without the macro stage, by construction
             final = min(candidates, key=lambda c: c.outcome.objective)
+            if final.label.startswith("macro-prefix"):       # record what was applied: that prefix
+                k = int(final.label[len("macro-prefix"):])
+                macro = dataclasses.replace(macro, alloc=final.alloc, actions=macro.actions[:k],
+                                            info={**macro.info, "kept_actions": k})
         else:                               # Algorithm 1: LP(2)'s ratios on the (macro-adjusted) allocation
             final = prev
         timings["lp"] = float(np.sum(lp_ms))

@@ -84,3 +84,29 @@ def test_heuristic_in_the_pipeline_end_to_end(tmp_path):
             [v["id"] for v in r.assignments["vehicles"]]), np.array([v["size_mb"] for v in r.assignments["vehicles"]]),
             np.ones(len(r.assignments["vehicles"])), r.links, np.arange(1), r.drl.alloc, r.drl.rates,
             r.drl.solution, r.drl.outcome), CFG) == []
+
+
+def test_a_shorter_prefix_of_the_plan_is_kept_when_it_is_better_and_recorded_as_applied():
+    """pipeline.final = best with action_prefixes: the published allocation is the checker's
+    result of the recorded actions, and never worse than the slot without the macro stage."""
+    from edgesched.apps.replay import run_replay
+    from edgesched.core.contracts import StageChoice
+    from edgesched.macro.checker import check
+
+    choice = StageChoice(trajectory="socp", resources="uniform", macro="heuristic")
+    seen = []
+    run_replay("traces/dense.mcap", CFG, choice, seed=3, slots=30, on_slot=seen.append)
+    labels = [r.final.label for r in seen]
+    assert any(lab.startswith("macro") for lab in labels)
+    for r in seen:
+        m = r.metrics
+        assert m["objective"] <= m["objective_without_macro"] + 1e-9
+        if r.final.label.startswith("macro-prefix"):
+            k = int(r.final.label[len("macro-prefix"):])
+            assert len(r.macro.actions) == k == r.macro.info["kept_actions"]
+        if r.final.label.startswith("macro"):
+            inp = MacroInput(r.slot, np.array([v["id"] for v in r.assignments["vehicles"]]),
+                             np.array([v["size_mb"] for v in r.assignments["vehicles"]]), r.drl.problem.deadline_s,
+                             r.links, np.arange(len(r.assignments["uavs"])), r.drl.alloc, r.drl.rates,
+                             r.drl.solution, r.drl.outcome)
+            assert np.array_equal(check(r.macro.actions, inp, CFG).alloc.cells, r.final.alloc.cells)

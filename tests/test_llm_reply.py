@@ -54,7 +54,7 @@ def test_menu_offers_only_transfers_a_source_can_give_and_low_powers():
     give = {(f"s{i}", "vg"[l.link]): l.give for i, s in enumerate(facts.surplus, 1) for l in s.links}
     for key, vals in menu.transfers.items():
         src, dst = key.split(">")
-        assert vals == tuple(range(1, give[(src[:-1], src[-1])] + 1))
+        assert vals == tuple(range(1, 10)) and menu.gives[key] == give[(src[:-1], src[-1])] >= 1
         j = int(dst[1:-1])
         assert "vg".index(dst[-1]) in [l.link for l in facts.failed[j - 1].links]
     for key, levels in menu.powers.items():
@@ -70,7 +70,8 @@ def test_the_language_admits_menu_replies_and_nothing_else():
     top = menu.transfers[k][-1]
     assert accepts(e, dump([(k, top)], "ok"))
     assert accepts(e, dump([], ""))
-    assert not accepts(e, dump([(k, top + 1)], "ok"))                # more than the source can give
+    assert not accepts(e, dump([(k, 10)], "ok"))                      # one digit
+    assert not accepts(e, dump([(k, 0)], "ok"))
     assert not accepts(e, dump([("s9v>f9v", 1)], "ok"))               # not in the menu
     assert not accepts(e, dump([(k, 1)] * (menu.max_actions + 1), ""))  # too many
     assert not accepts(e, dump([], "x" * (menu.rationale_chars + 1)))
@@ -139,9 +140,11 @@ def test_a_reply_that_is_not_valid_is_an_error_and_keeps_the_actions_before_it()
     assert r.error == "an action is repeated"
 
 
-def test_rows_map_to_the_slot_vehicles_and_links():
+def test_rows_map_to_the_slot_vehicles_and_links_and_a_count_is_clipped_to_the_give():
     inp, facts, menu = slot()
     k = next(iter(menu.transfers))
+    (big,), _ = to_actions([(k, 9)], menu)
+    assert big["n_cells"] == min(9, menu.gives[k])
     (a,), bad = to_actions([(k, 1)], menu)
     assert not bad
     src, dst = k.split(">")

@@ -108,16 +108,16 @@ def test_a_failed_task_s_vehicle_is_drawn_with_the_failure_colour(fmt):
     active = [v for v in rec["vehicles"] if outcome_of(v) is not None]
     victim, late, served = active[0], active[1], active[2]
     # mark them through the record format; which outcome they carry is read back by the adapter
-    if fmt == "frequency-only":
+    if fmt == "frequency-only":                    # an older (v1) record: RB lists and success only
+        rec.pop("grid", None)
+        for v in rec["vehicles"]:
+            v["rbs_v2i"] = [rb for rb, _ in v.pop("cells_v2i")]
+            v["rbs_g2a"] = [rb for rb, _ in v.pop("cells_g2a")]
+            v.pop("outcome", None)
         victim.update(success=False, t_sim_s=1e9)
         late.update(success=False, t_sim_s=1.5)
         served.update(success=True, t_sim_s=0.5)
-    else:
-        rec["grid"] = {"n_rb": 55, "time_units": 10}
-        for v in rec["vehicles"]:
-            v["cells_v2i"] = [[rb, 10] for rb in v.pop("rbs_v2i")]
-            v["cells_g2a"] = [[rb, 10] for rb in v.pop("rbs_g2a")]
-            v["outcome"] = outcome_of(v)
+    else:                                          # the current (v2) record
         victim["outcome"], late["outcome"], served["outcome"] = "failed", "late", "served"
     assert [outcome_of(v) for v in (victim, late, served)] == ["failed", "late", "served"]
     ents = _entities(build_scene(frame_from_input(inp), rec, res.metrics, cfg))

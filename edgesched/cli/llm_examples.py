@@ -17,7 +17,7 @@ from edgesched.cli.common import cli_errors, config_options, load_config
 @click.option("--n", "n", type=click.IntRange(min=1), default=None, help="Examples [llm.n_examples].")
 @click.option("--seed", type=int, default=None, help="Generator seed of the example trace [llm.example_seed].")
 @click.option("--load", "load_mb", type=click.FloatRange(min=0), default=None, help="Task load, Mb per slot [llm.example_load_mb].")
-@click.option("--slots", type=click.IntRange(min=1), default=40, show_default=True, help="Slots of the example trace.")
+@click.option("--slots", type=click.IntRange(min=1), default=60, show_default=True, help="Slots of the example trace.")
 @click.option("--progress/--no-progress", default=True, show_default=True)
 @cli_errors
 def llm_examples(config_path: str | None, overrides: tuple[str, ...], out: str | None, n: int | None, seed: int | None,

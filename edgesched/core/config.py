@@ -253,6 +253,9 @@ class PipelineConfig:
                    "resources stage's allocation, LP(2) on it and on the macro-adjusted one) of lowest executed objective, "
                    "so the macro stage can never make a slot worse than without it", "",
                    "lp2 | best: which candidate of the slot is executed and published")
+    action_prefixes: bool = c(True, IMPL + ": a macro stage's accepted actions are an ordered plan; with final = best "
+                              "each shorter prefix of it is one more LP candidate (≤ llm.max_actions − 1 solves)", "",
+                              "final = best: also consider every prefix of the macro stage's actions")
 
 
 @dataclass(frozen=True)
@@ -332,7 +335,7 @@ class LlmConfig:
                            "effects of the last k called slots' adjustments shown in the prompt (0 = none)")
     jump_forward: bool = c(True, IMPL + ": grammar-forced text (keys, punctuation, enum tails) is injected, not decoded", "",
                            "jump-forward decoding: forced tokens evaluated in one batch with each sampled token")
-    n_examples: int = c(4, IMPL, "", "few-shot examples written by make_examples")
+    n_examples: int = c(6, IMPL, "", "few-shot examples (``edgesched llm-examples``)")
     example_seed: int = c(900, IMPL + ": a training seed (eval.seed_base and the bundled traces are never used)", "",
                           "generator seed of the trace the few-shot examples are drawn from")
     example_writer: str = c("pattern", IMPL + ": measured on training traces (docs/llm.md)", "",

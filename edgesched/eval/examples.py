@@ -16,6 +16,7 @@ trace order with at most ``MAX_ROWS`` rows — and written with their provenance
 
 from __future__ import annotations
 
+import json
 import tempfile
 import time
 from collections import deque
@@ -184,27 +185,36 @@ class TeacherMacro:
 MIN_REL_GAIN = 0.01    # an example answer gains at least 1 % of its slot's objective (or finds nothing)
 
 
+def features(s: Shot) -> set[tuple[str, Any]]:
+    """What an example shows: its kind, each value written, each (source link, target link)
+    letter pair — the examples together should show every one, so that the model must read
+    the data rather than repeat one answer."""
+    items = json.loads(s.answer)["a"]
+    out: set[tuple[str, Any]] = {("kind", s.kind)}
+    for key, v in items:
+        out.add(("value", v))
+        if ">" in key:
+            src, dst = key.split(">")
+            out.add(("links", src[-1] + dst[-1]))
+    return out
+
+
 def choose(shots: Sequence[Shot], n: int) -> list[Shot]:
-    """The first slot of each kind (KINDS order) whose answer gains ≥ MIN_REL_GAIN (a
-    "none" answer gains nothing by definition), then more of the others, in trace order."""
+    """Greedy cover of the features (kinds, values, link pairs): each pick adds the most
+    features not yet shown (ties → earlier slot), among answers that gain ≥ MIN_REL_GAIN;
+    in trace order."""
     pool = [s for s in shots if s.rows <= MAX_ROWS and (s.kind == "none" or s.rel_gain >= MIN_REL_GAIN)]
     chosen: list[Shot] = []
-    for k in KINDS:
-        for s in pool:
-            if s.kind == k and s not in chosen:
-                chosen.append(s)
-                break
-    for s in pool:
-        if len(chosen) >= n:
-            break
-        if s not in chosen and s.kind != "none":
-            chosen.append(s)
-    chosen = chosen[:n]
+    shown: set[tuple[str, Any]] = set()
+    while len(chosen) < n and len(chosen) < len(pool):
+        best = max((s for s in pool if s not in chosen), key=lambda s: (len(features(s) - shown), -s.slot))
+        chosen.append(best)
+        shown |= features(best)
     return sorted(chosen, key=lambda s: s.slot)
 
 
 def build_examples(cfg: Config, n: int | None = None, seed: int | None = None, load_mb: float | None = None,
-                   slots: int = 40, workdir: str | Path | None = None,
+                   slots: int = 60, workdir: str | Path | None = None,
                    progress: Callable[[int], None] | None = None) -> tuple[list[Example], dict[str, Any]]:
     """``n`` examples and their provenance, deterministic in the arguments and config."""
     n = int(cfg.llm.n_examples if n is None else n)

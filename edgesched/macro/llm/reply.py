@@ -12,8 +12,10 @@ canonical actions of ``edgesched/schemas/macro_actions.json`` (vehicle ids, link
 which the deterministic checker validates like any other.
 
 The language is built per slot from the facts (:class:`Menu`): a transfer key exists only
-from a surplus link with cells to give to a failed task's link, its n_cells ranges over
-1 … give; a power key only for a failed link below P_max.  The grammar forbids repeating an
+from a surplus link with cells to give to a failed task's link, its count is a digit
+1 … 9, and a count above what the source can give is read as all it can give (the small
+model writes 9 for "as many as possible" whatever the data say); a power key exists only
+for a failed link below P_max.  The grammar forbids repeating an
 action already proposed: after each complete action the decoder asks :func:`rest` for the
 language of the remaining reply, in which the keys used so far no longer exist
 (``Constraint.after``), and swaps llama.cpp's grammar sampler for one built from it.  Both
@@ -31,7 +33,7 @@ from typing import Any, Sequence
 from edgesched.core.config import Config
 from edgesched.core.types import G2A, LINK_NAMES, V2I
 from edgesched.macro.actions import POWER, TRANSFER
-from edgesched.macro.facts import LOW_POWER_DB, SlotFacts
+from edgesched.macro.facts import LOW_POWER_DB, NEED_CAP, SlotFacts
 from edgesched.macro.llm import jump as J
 
 LINK_LETTER = {V2I: "v", G2A: "g"}
@@ -45,7 +47,8 @@ _ITEM_RE = re.compile(r'\["([^"]*)",(-?\d+)\]')
 @dataclass(frozen=True)
 class Menu:
     """The actions a slot's reply may hold: key → allowed values (n_cells or dBm)."""
-    transfers: dict[str, tuple[int, ...]]      # "s1v>f1g" → (1 … give)
+    transfers: dict[str, tuple[int, ...]]      # "s1v>f1g" → (1 … NEED_CAP); more than give is clipped
+    gives: dict[str, int]                      # "s1v>f1g" → cells the source can give
     powers: dict[str, tuple[int, ...]]         # "f1g" → dBm levels above the current power
     rows: dict[str, tuple[Any, int]]           # "f1" → (vehicle id, position m)
     max_actions: int
@@ -69,6 +72,7 @@ def power_levels(current: float, p_min: float, p_max: float) -> tuple[int, ...]:
 def build_menu(facts: SlotFacts, cfg: Config) -> Menu:
     rows: dict[str, tuple[Any, int]] = {}
     transfers: dict[str, tuple[int, ...]] = {}
+    gives: dict[str, int] = {}
     powers: dict[str, tuple[int, ...]] = {}
     for i, s in enumerate(facts.surplus, 1):
         rows[f"s{i}"] = (s.vehicle, s.m)
@@ -78,13 +82,15 @@ def build_menu(facts: SlotFacts, cfg: Config) -> Menu:
         for sl in s.links:
             for j, f in enumerate(facts.failed, 1):
                 for fl in f.links:
-                    transfers[f"s{i}{LINK_LETTER[sl.link]}>f{j}{LINK_LETTER[fl.link]}"] = tuple(range(1, sl.give + 1))
+                    key = f"s{i}{LINK_LETTER[sl.link]}>f{j}{LINK_LETTER[fl.link]}"
+                    transfers[key] = tuple(range(1, NEED_CAP + 1))
+                    gives[key] = int(sl.give)
     for j, f in enumerate(facts.failed, 1):
         for fl in f.links:
             lv = power_levels(fl.power_dbm, cfg.channel.p_min_dbm, cfg.channel.p_max_dbm)
             if lv:
                 powers[f"f{j}{LINK_LETTER[fl.link]}"] = lv
-    return Menu(transfers, powers, rows, int(cfg.llm.max_actions), int(cfg.llm.rationale_max_chars))
+    return Menu(transfers, gives, powers, rows, int(cfg.llm.max_actions), int(cfg.llm.rationale_max_chars))
 
 
 # ------------------------------------------------------------------ the language
@@ -237,8 +243,9 @@ def to_actions(items: Sequence[tuple[str, int]], menu: Menu) -> tuple[list[dict[
             if src[:-1] not in menu.rows or dst[:-1] not in menu.rows or src[-1:] not in LETTER_LINK or dst[-1:] not in LETTER_LINK:
                 bad.append(key)
                 continue
+            n = min(int(val), menu.gives.get(key, int(val)))     # "9": as many as the source can give
             out.append({"type": TRANSFER, "src_vehicle": menu.rows[src[:-1]][0], "src_link": LINK_NAMES[LETTER_LINK[src[-1]]],
-                        "dst_vehicle": menu.rows[dst[:-1]][0], "dst_link": LINK_NAMES[LETTER_LINK[dst[-1]]], "n_cells": int(val)})
+                        "dst_vehicle": menu.rows[dst[:-1]][0], "dst_link": LINK_NAMES[LETTER_LINK[dst[-1]]], "n_cells": n})
         else:
             if key[:-1] not in menu.rows or key[-1:] not in LETTER_LINK:
                 bad.append(key)
