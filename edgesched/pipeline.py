@@ -92,6 +92,18 @@ class SlotResult:
     timings_ms: dict[str, float] = field(default_factory=dict)
 
 
+def action_subsets(n: int, full_up_to: int) -> list[tuple[int, ...]]:
+    """The proper, non-empty subsets of a plan of ``n`` actions tried as candidates: all of
+    them (in order) when ``n ≤ full_up_to``, else the prefixes."""
+    import itertools
+
+    if n <= 1:
+        return []
+    if n <= full_up_to:
+        return [c for k in range(1, n) for c in itertools.combinations(range(n), k)]
+    return [tuple(range(k)) for k in range(1, n)]
+
+
 class Pipeline:
     def __init__(self, cfg: Config, choice: StageChoice | None = None, seed: int = 0,
                  stage_options: dict[str, dict[str, Any]] | None = None,
@@ -130,7 +142,8 @@ class Pipeline:
         return Candidate(label, alloc, rates, prob, sol, simulate(prob, sol.gamma, self.cfg))
 
     # ------------------------------------------------------------------ the slot
-    def run_slot(self, inp: SlotInput, reported_uav_pos: np.ndarray | None = None) -> SlotResult:
+    def run_slot(self, inp: SlotInput, reported_uav_pos: np.ndarray | None = None,
+                 macro_deadline: float | None = None) -> SlotResult:
         cfg = self.cfg
         timings: dict[str, float] = {}
         t_slot = time.perf_counter()
@@ -170,7 +183,7 @@ class Pipeline:
         # 5. macro-adjustment of failed / surplus tasks
         t0 = time.perf_counter()
         macro = self.macro.adjust(MacroInput(inp.slot, veh.ids, size, tasks.deadline_s, links, self.uav_ids,
-                                             alloc, rates, drl.solution, drl.outcome))
+                                             alloc, rates, drl.solution, drl.outcome, deadline=macro_deadline))
         timings["macro"] = (time.perf_counter() - t0) * 1e3
         changed = not (np.array_equal(macro.alloc.cells, alloc.cells)
                        and np.array_equal(macro.alloc.power_dbm, alloc.power_dbm))
@@ -193,21 +206,25 @@ class Pipeline:
             else:
                 prev = plain
         without_macro = min((c for c in candidates if not c.label.startswith("macro")), key=lambda c: c.outcome.objective)
-        if cfg.pipeline.final == "best" and cfg.pipeline.action_prefixes and changed and len(macro.actions) > 1:
-            # the macro stage's accepted actions are an ordered plan: each shorter prefix of it
-            # is a candidate too (the checker re-applies it; same Q̂ as the whole plan's LP)
+        subsets = action_subsets(len(macro.actions), int(cfg.pipeline.action_subsets)) \
+            if cfg.pipeline.final == "best" and changed else []
+        if subsets:
+            # the macro stage's accepted actions are a plan whose parts are candidates too: every
+            # proper subset (in order) of a plan of ≤ pipeline.action_subsets actions, else its
+            # prefixes (the checker re-applies each; same Q̂ as the whole plan's LP)
             minp = MacroInput(inp.slot, veh.ids, size, tasks.deadline_s, links, self.uav_ids, alloc, rates,
                               drl.solution, drl.outcome)
-            for k in range(1, len(macro.actions)):
-                part = check(macro.actions[:k], minp, cfg).alloc
+            for sub in subsets:
+                part = check([macro.actions[i] for i in sub], minp, cfg).alloc
                 kprob, krates = self._problem(inp, links, part, e_flight)
-                candidates.append(self._solve(f"macro-prefix{k}", kprob, krates, part, q_prev, lp_ms, warm=drl.solution))
+                label = "macro-subset" + "".join(str(i + 1) for i in sub)
+                candidates.append(self._solve(label, kprob, krates, part, q_prev, lp_ms, warm=drl.solution))
         if cfg.pipeline.final == "best":    # never worse than without the macro stage, by construction
             final = min(candidates, key=lambda c: c.outcome.objective)
-            if final.label.startswith("macro-prefix"):       # record what was applied: that prefix
-                k = int(final.label[len("macro-prefix"):])
-                macro = dataclasses.replace(macro, alloc=final.alloc, actions=macro.actions[:k],
-                                            info={**macro.info, "kept_actions": k})
+            if final.label.startswith("macro-subset"):       # record what was applied: that subset
+                sub = [int(ch) - 1 for ch in final.label[len("macro-subset"):]]
+                macro = dataclasses.replace(macro, alloc=final.alloc, actions=[macro.actions[i] for i in sub],
+                                            info={**macro.info, "kept_actions": [i + 1 for i in sub]})
         else:                               # Algorithm 1: LP(2)'s ratios on the (macro-adjusted) allocation
             final = prev
         timings["lp"] = float(np.sum(lp_ms))

@@ -105,6 +105,7 @@ def metrics(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Link
         "lp_solve_ms": [float(x) for x in timings.get("lp_solves", [])],
         "final": final_label,
         "macro_called": bool(macro.info.get("called", False)),
+        "macro_decided_by": str(macro.info.get("decided_by", "none")),   # llm | heuristic (a fallback) | none
         "macro_kept": final_label.startswith("macro"),
         "checker": {"accepted": len(macro.actions), "rejected": len(macro.rejected),
                     "by_reason": _count_reasons(macro.rejected)},

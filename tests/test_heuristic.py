@@ -86,8 +86,8 @@ def test_heuristic_in_the_pipeline_end_to_end(tmp_path):
             r.drl.solution, r.drl.outcome), CFG) == []
 
 
-def test_a_shorter_prefix_of_the_plan_is_kept_when_it_is_better_and_recorded_as_applied():
-    """pipeline.final = best with action_prefixes: the published allocation is the checker's
+def test_a_part_of_the_plan_is_kept_when_it_is_better_and_recorded_as_applied():
+    """pipeline.final = best with action_subsets: the published allocation is the checker's
     result of the recorded actions, and never worse than the slot without the macro stage."""
     from edgesched.apps.replay import run_replay
     from edgesched.core.contracts import StageChoice
@@ -101,9 +101,9 @@ def test_a_shorter_prefix_of_the_plan_is_kept_when_it_is_better_and_recorded_as_
     for r in seen:
         m = r.metrics
         assert m["objective"] <= m["objective_without_macro"] + 1e-9
-        if r.final.label.startswith("macro-prefix"):
-            k = int(r.final.label[len("macro-prefix"):])
-            assert len(r.macro.actions) == k == r.macro.info["kept_actions"]
+        if r.final.label.startswith("macro-subset"):
+            kept = r.macro.info["kept_actions"]
+            assert len(r.macro.actions) == len(kept) and kept == sorted(kept) and kept[0] >= 1
         if r.final.label.startswith("macro"):
             inp = MacroInput(r.slot, np.array([v["id"] for v in r.assignments["vehicles"]]),
                              np.array([v["size_mb"] for v in r.assignments["vehicles"]]), r.drl.problem.deadline_s,

@@ -370,6 +370,7 @@ class Daemon:
         self.state = "starting"
         self.t_start = time.monotonic()
         self.slots_served = 0
+        self.late_slots = 0                # published after bus.publish_deadline_ms
         self.slot_failures = 0
         self.dropped_at_stop = 0
         self.last_slot: dict[str, Any] | None = None
@@ -435,7 +436,7 @@ class Daemon:
                 "version": __version__, "pid": os.getpid(), "config_hash": config_hash(self.cfg),
                 "stages": self.choice.as_dict(), "seed": self.seed, "model": self.model,
                 "uptime_s": round(time.monotonic() - self.t_start, 3),
-                "slots_served": self.slots_served, "slots_dropped": a.dropped, "slot_failures": self.slot_failures,
+                "slots_served": self.slots_served, "late_slots": self.late_slots, "slots_dropped": a.dropped, "slot_failures": self.slot_failures,
                 "messages_received": self.received, "queue_dropped": self.queue_dropped,
                 "errors": errors, "errors_total": int(sum(errors.values())),
                 "late_parts": {k: a.late.get(k, 0) for k in STATE_KINDS},
@@ -618,7 +619,8 @@ class Daemon:
         t_start = time.monotonic()
         with structlog.contextvars.bound_contextvars(slot=int(inp.slot)):
             try:
-                res: SlotResult = self.pipeline.run_slot(inp, reported_uav_pos=self._reported_pos(inp))
+                due = rs.first + (self.cfg.bus.publish_deadline_ms - self.cfg.bus.macro_reserve_ms) / 1e3
+                res: SlotResult = self.pipeline.run_slot(inp, reported_uav_pos=self._reported_pos(inp), macro_deadline=due)
             except Exception as exc:  # noqa: BLE001 - one bad slot must not stop the daemon
                 with self.lock:
                     self.slot_failures += 1
@@ -641,9 +643,13 @@ class Daemon:
             last = {"slot": int(inp.slot), "latency_ms": round(float(res.timings_ms["slot"]), 3),
                     "queue_ms": round((t_start - rs.first) * 1e3, 3), "total_ms": round((t_done - rs.first) * 1e3, 3),
                     "complete": rs.complete, "missing": list(rs.missing)}
+            late = last["total_ms"] > self.cfg.bus.publish_deadline_ms
             with self.lock:
                 self.slots_served += 1
+                self.late_slots += int(late)
                 self.last_slot = last
+            if late:
+                self.log.warning("slot_late", total_ms=last["total_ms"], deadline_ms=self.cfg.bus.publish_deadline_ms)
             m = res.metrics
             self.log.info("slot", tasks=m["tasks"], success_rate=round(m["success_rate"], 4),
                           objective=round(m["objective"], 4), latency_ms=last["latency_ms"], total_ms=last["total_ms"],

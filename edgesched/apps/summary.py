@@ -93,6 +93,9 @@ class Summary:
             "trajectory_fallbacks": int(sum(m.get("trajectory_fallbacks", 0) for m in ms)),
             "macro_calls": int(sum(1 for m in ms if m.get("macro_called"))),
             "macro_kept": int(sum(1 for m in ms if m.get("macro_kept"))),
+            # who decided each slot's adjustment, and whose adjustments were kept
+            "macro_decided_by": _tally(m.get("macro_decided_by", "none") for m in ms),
+            "macro_kept_by": _tally(m.get("macro_decided_by", "none") for m in ms if m.get("macro_kept")),
             "checker": {"accepted": checker["accepted"], "rejected": checker["rejected"],
                         "by_reason": dict(sorted(checker["by_reason"].items()))},
             "latency_ms": {k: percentiles(v) for k, v in sorted(lat.items())},
@@ -101,6 +104,13 @@ class Summary:
         }
         out.update(self.extra)
         return out
+
+
+def _tally(xs: Any) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for x in xs:
+        out[str(x)] = out.get(str(x), 0) + 1
+    return dict(sorted(out.items()))
 
 
 def format_table(summary: dict[str, Any]) -> str:
@@ -122,9 +132,15 @@ def format_table(summary: dict[str, Any]) -> str:
         ("covered vehicles / slot", f"{summary['covered_vehicles']:.2f}"),
         ("trajectory fallbacks", f"{summary['trajectory_fallbacks']}"),
         ("macro calls / kept", f"{summary['macro_calls']} / {summary['macro_kept']}"),
+        ("macro decided by (kept)", ", ".join(f"{k} {v} ({summary.get('macro_kept_by', {}).get(k, 0)})"
+                                               for k, v in summary.get("macro_decided_by", {}).items()) or "-"),
         ("checker accepted / rejected", f"{summary['checker']['accepted']} / {summary['checker']['rejected']}"),
         ("input errors", f"{summary['input_errors']}"),
     ]
+    llm = summary.get("macro_llm")
+    if llm:
+        rows.append(("LLM calls: decided / complete", f"{llm['calls']}: {llm.get('decided', 0)} / {llm.get('complete', 0)}"))
+        rows.append(("LLM fallbacks by reason", ", ".join(f"{k} {v}" for k, v in llm.get("fallback_reasons", {}).items()) or "none"))
     for k, v in summary["latency_ms"].items():
         if v["n"]:
             rows.append((f"latency {k} p50 / p99", f"{v['p50']:.3f} / {v['p99']:.3f} ms"))

@@ -253,9 +253,10 @@ class PipelineConfig:
                    "resources stage's allocation, LP(2) on it and on the macro-adjusted one) of lowest executed objective, "
                    "so the macro stage can never make a slot worse than without it", "",
                    "lp2 | best: which candidate of the slot is executed and published")
-    action_prefixes: bool = c(True, IMPL + ": a macro stage's accepted actions are an ordered plan; with final = best "
-                              "each shorter prefix of it is one more LP candidate (≤ llm.max_actions − 1 solves)", "",
-                              "final = best: also consider every prefix of the macro stage's actions")
+    action_subsets: int = c(3, IMPL + ": a macro stage's accepted actions are a plan whose parts are LP candidates too "
+                            "(final = best): every proper subset of a plan of ≤ this many actions (2^n − 2 solves), "
+                            "the prefixes of a longer one; 0 = only the whole plan", "",
+                            "final = best: plans up to this length have all their subsets tried")
 
 
 @dataclass(frozen=True)
@@ -448,6 +449,10 @@ class BusConfig:
     prefix: str = c("edgesched", IMPL, "", "key-expression prefix")
     cell: str = c("cell0", IMPL, "", "cell name")
     slot_deadline_ms: float = c(800.0, IMPL, "ms", "run an incomplete slot this long after its first part")
+    publish_deadline_ms: float = c(1000.0, PAPER_TEXT + ": one decision per Δt = 1 s slot", "ms",
+                                   "a slot's assignments are due this long after its first part arrived (late ones are counted)")
+    macro_reserve_ms: float = c(150.0, IMPL + ": LP(2), the records and the publication after the macro stage", "ms",
+                                "the macro stage must answer this long before the publish deadline")
     listen: list = c(["tcp/127.0.0.1:7447"], IMPL + ": loopback only unless configured", "",
                      "serve/router listen endpoints when neither --listen nor --zenoh-config sets them")
     connect: list = c(["tcp/127.0.0.1:7447"], IMPL, "",

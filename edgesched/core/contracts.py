@@ -96,6 +96,7 @@ class MacroInput:
     rates: np.ndarray          # (M, 2) bit/s under ``alloc``
     lp: OffloadSolution        # first LP
     outcome: Outcome           # first LP executed (FIFO simulated): t_total, success …
+    deadline: float | None = None   # serve: monotonic time by which the stage must have answered
 
 
 @dataclass(frozen=True)

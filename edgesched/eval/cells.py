@@ -89,6 +89,10 @@ def summary_row(method: str, choice: StageChoice, load: float, seed: int, s: dic
         "objective_without_macro": s["objective_without_macro"], "covered_vehicles": s["covered_vehicles"],
         "double_covered": s["double_covered"], "trajectory_fallbacks": s["trajectory_fallbacks"],
         "macro_calls": s["macro_calls"], "macro_kept": s["macro_kept"],
+        "macro_kept_share": s["macro_kept"] / s["macro_calls"] if s["macro_calls"] else 0.0,
+        "macro_llm_decisions": int(s.get("macro_decided_by", {}).get("llm", 0)),
+        "macro_fallbacks": int(sum((s.get("macro_llm") or {}).get("fallback_reasons", {}).values())),
+        "served_bit_share": s.get("served_bit_share", 0.0),
         "checker_accepted": s["checker"]["accepted"], "checker_rejected": s["checker"]["rejected"],
         "input_errors": s["input_errors"], **choice.as_dict(), "config_hash": config_hash(cfg),
     }

@@ -161,6 +161,25 @@ def paper_checks(rows: list[dict[str, Any]], methods: dict[str, StageChoice], lo
         checks.append({"name": "Proposed has the highest success rate at 45–50 Mb", "status": "n/a",
                        "detail": "needs proposed, another method and a load >= 45 Mb"})
 
+    # 4b. the LLM earns its place: llm ≥ heuristic ≥ none on objective (lower is better) at every
+    #     load, and llm − none ≥ +0.5 points of success at 50 Mb (issue 14)
+    trio = ("proposed", "heuristic-macro", "drl-resource")
+    if all(m in methods for m in trio):
+        parts, ok = [], True
+        for L in loads:
+            o = [_mean(agg, m, L, "objective") for m in trio]
+            if None in o:
+                continue
+            ok &= o[0] <= o[1] + 1e-9 and o[1] <= o[2] + 1e-9
+            parts.append(f"{fmt_load(L)} Mb: {o[0]:.3f} / {o[1]:.3f} / {o[2]:.3f}")
+        checks.append({"name": "LLM ≥ heuristic ≥ no macro-adjustment on objective at every load",
+                       "status": "pass" if ok and parts else "n/a" if not parts else "fail",
+                       "detail": "objective proposed / heuristic-macro / drl-resource: " + "; ".join(parts)})
+        if 50.0 in [float(x) for x in loads]:
+            d = (_mean(agg, "proposed", 50.0, "success_rate") or 0) - (_mean(agg, "drl-resource", 50.0, "success_rate") or 0)
+            checks.append({"name": "LLM − no macro-adjustment ≥ +0.5 points of success at 50 Mb",
+                           "status": "pass" if d >= 0.005 else "fail", "detail": f"{100 * d:+.2f} points"})
+
     # 5. single-slot views (Figs. AoIOver / DistOver): delay emphasis fills the BS, energy
     #    emphasis moves load from the BS to the UAVs
     if views and len(views) >= 2:

@@ -203,6 +203,8 @@ class LlmMacro:
     def _adjust(self, inp: MacroInput) -> MacroResult:
         t0 = time.perf_counter()
         deadline = time.monotonic() + self.cfg.llm.wall_budget_ms / 1e3 if self.mode == "serve" else None
+        if deadline is not None and inp.deadline is not None:      # what is left of the slot's own budget
+            deadline = min(deadline, inp.deadline)
         facts = slot_facts(inp, self.cfg)
         base: dict[str, Any] = {"slot": int(inp.slot), "failed": facts.n_failed, "surplus": facts.n_surplus}
         if not facts.failed:
