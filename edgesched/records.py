@@ -101,6 +101,8 @@ def metrics(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Link
         "covered_vehicles": int(links.alpha.any(axis=0).sum()) if links.alpha.size else 0,
         "double_covered": int((links.alpha.sum(axis=0) > 1).sum()) if links.alpha.size else 0,
         "trajectory_fallbacks": int(traj.fallbacks),
+        # MADQN: UAVs whose greedy move was unsafe (action masking chose another); others: 0
+        "trajectory_masked": int(traj.info.get("masked_moves", 0)),
         "trajectory_solve_ms": [float(x) for x in traj.solve_ms],
         "lp_solve_ms": [float(x) for x in timings.get("lp_solves", [])],
         "final": final_label,

@@ -91,6 +91,7 @@ class Summary:
             "covered_vehicles": mean("covered_vehicles"),
             "double_covered": mean("double_covered"),
             "trajectory_fallbacks": int(sum(m.get("trajectory_fallbacks", 0) for m in ms)),
+            "trajectory_masked": int(sum(m.get("trajectory_masked", 0) for m in ms)),
             "macro_calls": int(sum(1 for m in ms if m.get("macro_called"))),
             "macro_kept": int(sum(1 for m in ms if m.get("macro_kept"))),
             # who decided each slot's adjustment, and whose adjustments were kept

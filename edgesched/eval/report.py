@@ -24,6 +24,8 @@ TABLES = (
     ("macro_kept_share", "Kept-adjustment share (slots whose macro-adjusted allocation was published / macro calls)", "{:.3f}"),
     ("macro_llm_decisions", "Slots decided by the LLM itself (per trace)", "{:.1f}"),
     ("macro_fallbacks", "LLM fallbacks to the heuristic (per trace; by reason in the cells' summaries)", "{:.1f}"),
+    ("trajectory_rejected_share", "Unsafe moves rejected (safe hover instead) per UAV-slot", "{:.4f}"),
+    ("trajectory_masked_share", "MADQN: greedy moves that were unsafe (masked; another safe move taken) per UAV-slot", "{:.4f}"),
     ("local_share", "Diagnostics: share of the load computed on the vehicles (local)", "{:.3f}"),
     ("bs_share", "Diagnostics: share of the load computed at the BS", "{:.3f}"),
     ("bs_over_capacity_mb", "Diagnostics: BS load above its capacity f_I Δt / c per slot (Mb)", "{:.2f}"),
