@@ -11,6 +11,7 @@ import numpy as np
 from edgesched.core.config import Config
 from edgesched.core.contracts import MacroResult
 from edgesched.core.types import Allocation, Links, OffloadSolution, Outcome, SlotInput, TrajectoryResult
+from edgesched.io.ids import externalize_assignments
 from edgesched.model.coverage import r_t
 
 OUT_DECIMALS = 6      # floats in the assignments record
@@ -62,8 +63,9 @@ def assignments(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: 
         "rationale": macro.rationale,
         "info": macro.info,
     }
-    return {"slot": int(inp.slot), "t": _r(inp.t), "config_hash": cfg_hash,
-            "stages": stages, "vehicles": vehicles, "uavs": uavs, "macro": macro_rec}
+    rec = {"slot": int(inp.slot), "t": _r(inp.t), "config_hash": cfg_hash,
+           "stages": stages, "vehicles": vehicles, "uavs": uavs, "macro": macro_rec}
+    return externalize_assignments(rec, inp.vehicles)   # internal indices → the messages' vehicle ids
 
 
 def metrics(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Links, out: Outcome, final_label: str,

@@ -74,7 +74,8 @@ def test_incomplete_slot_waits_for_its_deadline_then_uses_last_known():
     inp = ready[0].inp
     assert set(ready[0].missing) == {"tasks", "uavs"}
     # last known tasks, restricted to this slot's vehicles; the new vehicle has none
-    assert inp.vehicles.ids.tolist() == [1, 2, 4] and inp.tasks.size_mb.tolist() == [2.0, 2.0, 0.0]
+    assert inp.vehicles.external_ids() == [1, 2, 4] and inp.tasks.size_mb.tolist() == [2.0, 2.0, 0.0]
+    assert inp.vehicles.ids.tolist() == [0, 1, 3]     # internal indices: 1, 2 kept theirs, 4 is new
     assert ready[0].uav_report_slot == 0
     assert dict(s.a.missing) == {"tasks": 1, "uavs": 1}
     assert s.errors == []

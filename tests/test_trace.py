@@ -418,8 +418,8 @@ def test_trace_info(small, tmp_path):
     assert d["vehicles"] == {"min": 20, "mean": 20.0, "max": 20} and d["uavs"]["max"] == 3
     assert d["load_mb"] == {"min": 10.0, "mean": 12.0, "max": 14.0}
     assert d["topics"]["vehicles"] == {"messages": 30, "message_encoding": "json", "schema": "edgesched.Vehicles",
-                                       "schema_encoding": "jsonschema", "schema_version": 1, "schema_current": True,
-                                       "schema_current_version": 1}
+                                       "schema_encoding": "jsonschema", "schema_version": 2, "schema_current": True,
+                                       "schema_current_version": 2}
     assert set(d["metadata"]) == {"scenario", "config"} and d["config_recorded"]
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(small.read_bytes()[: small.stat().st_size // 2])
@@ -436,7 +436,7 @@ def test_cli_generate_and_info(tmp_path):
     assert "6 slots" in res.output and "load 5..6 Mb" in res.output
     res = r.invoke(cli, ["trace", "info", str(out)])
     assert res.exit_code == 0, res.output
-    assert "edgesched.Vehicles v1" in res.output and "errors    0" in res.output and "seed=9" in res.output
+    assert "edgesched.Vehicles v2" in res.output and "errors    0" in res.output and "seed=9" in res.output
     res = r.invoke(cli, ["trace", "info", str(out), "--json"])
     d = json.loads(res.output)
     assert d["slots"] == 6 and d["load_mb"]["min"] == 5.0 and d["load_mb"]["max"] == 6.0

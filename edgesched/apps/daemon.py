@@ -69,7 +69,8 @@ from edgesched.io.bus import (
     open_session,
     zenoh_config,
 )
-from edgesched.io.messages import assemble, uavs_from_msg, vehicles_from_msg
+from edgesched.io.ids import VehicleIds
+from edgesched.io.messages import assemble, ext_id, uavs_from_msg, vehicles_from_msg
 from edgesched.io.schemas import ERROR_KINDS, InputError, dumps
 from edgesched.pipeline import Pipeline, SlotResult
 
@@ -78,15 +79,15 @@ STATUS_SCHEMA = "edgesched.Status"   # documented in README (no schema file: an 
 
 
 # ------------------------------------------------------------------ slot assembly
-def _vehicle_ids(msg: Mapping[str, Any]) -> np.ndarray:
-    return np.sort(np.array([e["id"] for e in msg["vehicles"]], dtype=np.int64))
+def _vehicle_ids(msg: Mapping[str, Any]) -> frozenset:
+    """The external vehicle ids of a ``vehicles`` message (int or str)."""
+    return frozenset(ext_id(e["id"]) for e in msg["vehicles"])
 
 
-def _unknown_task(msg: Mapping[str, Any], ids: np.ndarray) -> int | None:
-    """Index of the first task whose vehicle is not in ``ids`` (sorted), else None."""
+def _unknown_task(msg: Mapping[str, Any], ids: frozenset) -> int | None:
+    """Index of the first task whose vehicle is not in ``ids``, else None."""
     for i, e in enumerate(msg["tasks"]):
-        k = int(np.searchsorted(ids, e["vehicle_id"]))
-        if k >= len(ids) or ids[k] != e["vehicle_id"]:
+        if ext_id(e["vehicle_id"]) not in ids:
             return i
     return None
 
@@ -98,12 +99,12 @@ def check_ids(kind: str, obj: Mapping[str, Any]) -> None:
     elif kind == "uavs":
         uavs_from_msg(obj)
     else:
-        seen: set[int] = set()
+        seen: set = set()
         for i, e in enumerate(obj["tasks"]):
-            if e["vehicle_id"] in seen:
+            if ext_id(e["vehicle_id"]) in seen:
                 raise InputError("duplicate_id", f"id {e['vehicle_id']} appears more than once", slot=obj["slot"],
                                  field=f"tasks[{i}].vehicle_id", topic="tasks")
-            seen.add(e["vehicle_id"])
+            seen.add(ext_id(e["vehicle_id"]))
 
 
 @dataclass
@@ -141,7 +142,8 @@ class SlotAssembler:
         self.last_run: int | None = None
         self.last: dict[str, dict | None] = {k: None for k in STATE_KINDS}
         self.fleet: frozenset[int] | None = None
-        self.recent: OrderedDict[int, np.ndarray] = OrderedDict()   # slot → sorted vehicle ids
+        self.recent: OrderedDict[int, frozenset] = OrderedDict()   # slot → its external vehicle ids
+        self.ids = VehicleIds(cfg.fleet.forget_after_slots)         # external vehicle ids → internal indices
         self.late: Counter[str] = Counter()
         self.missing: Counter[str] = Counter()
         self.dropped = 0            # slots that could not be assembled
@@ -272,8 +274,8 @@ class SlotAssembler:
             if p.tasks is not None:
                 parts["tasks"] = p.tasks
             elif self.last["tasks"] is not None:
-                ids = set(_vehicle_ids(parts["vehicles"]).tolist())
-                keep = [e for e in self.last["tasks"]["tasks"] if e["vehicle_id"] in ids]
+                ids = _vehicle_ids(parts["vehicles"])
+                keep = [e for e in self.last["tasks"]["tasks"] if ext_id(e["vehicle_id"]) in ids]
                 parts["tasks"] = {"slot": slot, "t": parts["vehicles"]["t"], "tasks": keep}
                 missing.append("tasks")
         uav_src = p.uavs if p.uavs is not None else self.last["uavs"]
@@ -293,7 +295,7 @@ class SlotAssembler:
                                      field=absent[0], topic=absent[0]))
             return None
         try:
-            inp = assemble(slot, parts, self.cfg)
+            inp = assemble(slot, parts, self.cfg, self.ids)
         except InputError as exc:
             self.dropped += 1
             self.on_error(exc)
@@ -301,7 +303,7 @@ class SlotAssembler:
         for k in ("vehicles", "tasks"):
             if getattr(p, k) is not None:
                 self.last[k] = getattr(p, k)
-        self.recent[slot] = np.asarray(inp.vehicles.ids, np.int64)   # sorted by id (vehicles_from_msg)
+        self.recent[slot] = frozenset(inp.vehicles.external_ids())
         while len(self.recent) > self.cfg.bus.recent_slots:
             self.recent.popitem(last=False)
         if self.fleet is None:

@@ -124,10 +124,14 @@ class PlaybackOptions:
 
 class Playback:
     def __init__(self, trace: str, cfg: Config, bus: BusOptions | None = None, opts: PlaybackOptions | None = None,
-                 on_slot: Callable[[dict], None] | None = None) -> None:
-        if not Path(trace).is_file():
+                 on_slot: Callable[[dict], None] | None = None,
+                 source: Callable[[], Iterator[Batch]] | None = None) -> None:
+        """``source``: the batches to play instead of the trace's (a live source such as
+        ``edgesched simulate``; ``trace`` is then only its name)."""
+        if source is None and not Path(trace).is_file():
             raise FileNotFoundError(f"MCAP file not found: {trace}")
         self.trace = trace
+        self.source = source
         self.cfg = cfg
         self.bus = bus or BusOptions()
         self.opts = opts or PlaybackOptions()
@@ -256,7 +260,7 @@ class Playback:
             while not self.stop_event.is_set():
                 first = last = None
                 sent = 0          # --slots: the first N slots of the trace, in every pass
-                for b in trace_batches(self.trace, self.cfg, err):
+                for b in (self.source() if self.source else trace_batches(self.trace, self.cfg, err)):
                     if self.opts.slots is not None and sent >= self.opts.slots:
                         break
                     first = b if first is None else first

@@ -12,6 +12,7 @@ from edgesched import __version__
 # (module under edgesched.cli, attribute) — one entry per top-level command.
 COMMANDS = [
     ("replay", "replay"),
+    ("simulate", "simulate"),
     ("serve", "serve"),
     ("serve", "router"),
     ("record", "record"),

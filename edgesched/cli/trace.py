@@ -1,4 +1,4 @@
-"""``edgesched trace generate|info``: synthetic MCAP input traces."""
+"""``edgesched trace generate|import-sumo|info``: MCAP input traces (synthetic, or SUMO mobility)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import sys
 
 import click
 
+from edgesched.cli.simulate import sumo_options
 from edgesched.core.config import ConfigError, load
 
 
@@ -57,6 +58,51 @@ def generate(output: str, slots: int, vehicles: int | None, uavs: int | None, lo
     lm = info["load_mb"]
     click.echo(f"wrote {info['path']}: {info['slots']} slots, {info['messages']} messages, {info['bytes']} bytes, "
                f"load {lm['min']:g}..{lm['max']:g} Mb (mean {lm['mean']:g})")
+
+
+@trace.command("import-sumo")
+@click.argument("src", metavar="FCD.xml|CONFIG.sumocfg", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False, writable=True), help="MCAP file to write")
+@click.option("--net", type=click.Path(dir_okay=False), default=None, metavar="NET.xml",
+              help="SUMO net whose bounding box is the cell  [default: the config's net-file, if SRC is a .sumocfg].")
+@click.option("--slots", type=click.IntRange(min=1), default=None, help="Import at most N slots.")
+@sumo_options
+@click.option("--config", "config_path", type=click.Path(dir_okay=False), default=None, help="TOML config file")
+@click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE", help="config override (repeatable)")
+@click.option("--progress/--no-progress", default=True, show_default=True)
+def import_sumo_cmd(src: str, output: str, net: str | None, slots: int | None, start_s: float | None,
+                    load_mb: float | None, seed: int, uavs: int | None, offset_text: str | None, no_clip: bool,
+                    config_path: str | None, overrides: tuple[str, ...], progress: bool) -> None:
+    """Turn SUMO mobility into an input trace.
+
+    SRC is SUMO's FCD output (--fcd-output, any step length: resampled to the slot), read one
+    timestep at a time, or a .sumocfg (SUMO is then run to make the FCD).  Vehicles keep their
+    SUMO ids (strings) and come and go as in SUMO; road = the SUMO edge; tasks are drawn for
+    the vehicles present (--load, --seed); the UAVs start as in `trace generate`.
+
+    Exit status: 0 written; 1 SUMO failed; 3 SRC is missing or not a usable FCD file (the
+    error names the timestep).
+    """
+    from edgesched.cli.common import EXIT_INPUT
+    from edgesched.cli.simulate import parse_offset
+    from edgesched.io.sumo import FcdError, SumoError, import_sumo
+
+    try:
+        cfg = load(config_path, overrides)
+    except ConfigError as exc:
+        raise click.ClickException(f"config: {exc}") from None
+    try:
+        info = import_sumo(src, output, cfg, net=net, load_mb=load_mb, seed=seed, uavs=uavs,
+                           offset=parse_offset(offset_text), clip=not no_clip, start_s=start_s, slots=slots,
+                           progress=progress and sys.stderr.isatty())
+    except FcdError as exc:
+        click.echo(f"Error: {exc}", err=True)
+        sys.exit(EXIT_INPUT)
+    except (SumoError, ValueError, OSError) as exc:
+        raise click.ClickException(str(exc)) from None
+    v = info["vehicles"]
+    click.echo(f"wrote {info['path']}: {info['slots']} slots, {info['messages']} messages, {info['bytes']} bytes, "
+               f"vehicles {v['min']}..{v['max']} (mean {v['mean']:g}), {info['clipped']} vehicle-slots outside the cell")
 
 
 @trace.command("info")

@@ -64,6 +64,10 @@ class FleetConfig:
     n_vehicles: int = c(50, PAPER, "", "vehicles M", lo=1)
     n_uavs: int = c(5, PAPER, "", "UAVs U")
     slot_s: float = c(1.0, PAPER, "s", "slot length Δt", lo=0, lo_open=True)
+    forget_after_slots: int = c(60, IMPL + ": a vehicle away 60 slots (≥ 600 m at the paper's 10 m/s, 12 × the shadowing "
+                                "decorrelation distance D_c = 50 m) comes back with nothing worth remembering",
+                                "slots", "state kept per vehicle (id map, shadowing) is dropped after this many slots "
+                                "without the vehicle; it then returns as a new vehicle", lo=1)
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ Links are indexed ``(vehicle, link)`` with ``link`` 0 = V2I (to the BS) and 1 = 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -19,16 +19,44 @@ LOCAL, UAV, BS = 0, 1, 2          # columns of the offloading ratios γ = [γ^o,
 BRANCH_NAMES = ("local", "uav", "bs")
 
 
+def id_key(v: Any) -> tuple[int, Any]:
+    """Canonical order of external vehicle ids (int or str): integers first, by value, then
+    strings, by code point.  Messages and slot arrays are sorted by it."""
+    return (1, v) if isinstance(v, str) else (0, int(v))
+
+
 @dataclass(frozen=True)
 class Vehicles:
-    ids: np.ndarray        # (M,) int64
+    """The vehicles of a slot, sorted by external id (:func:`id_key`).
+
+    ``ids`` are the internal indices the stages work with (int64, stable while a vehicle
+    stays; ``edgesched.io.ids.VehicleIds`` maps external ids to them); ``ext`` are the
+    external ids of the messages (int or str), ``None`` when they equal ``ids``.  ``road``
+    holds the messages' road ids as given (int64, or objects when any is a string such
+    as a SUMO edge id); no stage reads it."""
+    ids: np.ndarray        # (M,) int64 internal indices
     pos: np.ndarray        # (M, 2) m
     vel: np.ndarray        # (M, 2) m/s
     heading: np.ndarray    # (M,) rad, atan2(vy, vx)
-    road: np.ndarray       # (M,) int, road index
+    road: np.ndarray       # (M,) road id (int64, or object for string ids)
+    ext: tuple | None = None   # (M,) external ids (int or str); None: the same as ``ids``
 
     def __len__(self) -> int:
         return int(self.ids.shape[0])
+
+    def external_ids(self) -> list:
+        """The external id of every vehicle, aligned with ``ids`` (Python int or str)."""
+        return list(self.ext) if self.ext is not None else [int(i) for i in np.asarray(self.ids).tolist()]
+
+
+def as_id_array(values: Sequence[Any]) -> np.ndarray:
+    """Ids (or road ids) as an array: int64 when all are integers, else objects."""
+    vals = list(values)
+    if all(not isinstance(v, str) for v in vals):
+        return np.array([int(v) for v in vals], dtype=np.int64)
+    out = np.empty(len(vals), dtype=object)
+    out[:] = vals
+    return out
 
 
 @dataclass(frozen=True)

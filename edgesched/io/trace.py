@@ -35,6 +35,7 @@ from mcap.writer import CompressionType, IndexType, Writer
 from edgesched import __version__
 from edgesched.core.config import Config, ConfigError, IoConfig, from_dict
 from edgesched.core.types import SlotInput
+from edgesched.io.ids import VehicleIds
 from edgesched.io.messages import INPUT_TOPICS, assemble
 from edgesched.io.schemas import (
     InputError,
@@ -543,6 +544,7 @@ class _SlotGrouper:
         self.failed: set[tuple[int, str]] = set()
         self.last_uavs: dict | None = None
         self.done_upto = -1
+        self.ids = VehicleIds(cfg.fleet.forget_after_slots)   # external vehicle ids → internal indices
 
     def _flush(self) -> Iterator[SlotInput | InputError]:
         slot, parts = self.slot, self.parts
@@ -566,7 +568,7 @@ class _SlotGrouper:
                 return
             parts = {**parts, "uavs": self.last_uavs}
         try:
-            yield assemble(slot, parts, self.cfg)
+            yield assemble(slot, parts, self.cfg, self.ids)
         except InputError as exc:
             yield exc
 

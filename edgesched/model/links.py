@@ -21,10 +21,19 @@ NO_LINK_DB = -300.0   # gain of a link that does not exist (finite, so arithmeti
 
 @dataclass
 class ShadowState:
-    """Per vehicle id: (shadowing S in dB, x, y) at its last slot."""
+    """Per vehicle id: (shadowing S in dB, x, y) at its last slot.  A vehicle absent for more
+    than ``fleet.forget_after_slots`` steps is dropped (vehicles come and go: the state must
+    not grow with every vehicle ever seen); if it returns, its shadowing is drawn afresh."""
     by_id: dict[int, tuple[float, float, float]] = field(default_factory=dict)
+    last_step: dict[int, int] = field(default_factory=dict)   # vehicle id → step it was last seen
+    steps: int = 0
 
     def step(self, ids: np.ndarray, pos: np.ndarray, cfg: Config, normal: np.ndarray) -> np.ndarray:
+        self.steps += 1
+        if len(self.by_id) > len(ids):
+            horizon = cfg.fleet.forget_after_slots
+            for vid in [v for v, k in self.last_step.items() if self.steps - k > horizon]:
+                del self.by_id[vid], self.last_step[vid]
         ch = cfg.channel
         prev = np.zeros(len(ids))
         moved = np.full(len(ids), np.inf)               # unseen vehicle: fresh draw
@@ -36,6 +45,7 @@ class ShadowState:
         s = channels.shadowing_step(prev, moved, ch, normal)
         for i, vid in enumerate(ids.tolist()):
             self.by_id[vid] = (float(s[i]), float(pos[i, 0]), float(pos[i, 1]))
+            self.last_step[vid] = self.steps
         return s
 
 
