@@ -25,7 +25,7 @@ import zenoh
 from helpers import bound_sockets, free_tcp_port
 
 from edgesched.apps.replay import run_replay
-from edgesched.core.config import Config, load, repo_root, resolve_path
+from edgesched.core.config import Config, load, repo_root
 from edgesched.core.contracts import StageChoice
 from edgesched.io.bus import BusOptions, Keys, open_session, query_status
 from edgesched.io.messages import slot_inputs_equal
