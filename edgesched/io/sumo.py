@@ -316,9 +316,12 @@ def iter_fcd(path: str | os.PathLike, progress: Any = None) -> Iterator[Snapshot
                 ids, rows, edges = [], [], []
                 seen: set[str] = set()
                 for v in el.iter("vehicle"):
-                    vid, vals, edge = _vehicle(v, cur)
+                    try:
+                        vid, vals, edge = _vehicle(v, cur)
+                    except FcdError as exc:
+                        raise FcdError(f"{p}: {exc}", cur) from None
                     if vid in seen:
-                        raise FcdError(f"timestep {cur:g}: vehicle {vid!r} listed twice", cur)
+                        raise FcdError(f"{p}: timestep {cur:g}: vehicle {vid!r} listed twice", cur)
                     seen.add(vid)
                     ids.append(vid)
                     rows.append(vals)
