@@ -28,6 +28,7 @@ from edgesched.model.links import ShadowState
 from edgesched.pipeline import DEFAULTS
 
 COUNTS = [0, 0, 80, 80, 80, 20, 20, 1, 0, 5]
+IDLE = 6          # a slot whose 20 vehicles have no task at all (0 active vehicles)
 
 
 def churn_slots(counts=COUNTS, string_ids=True, seed=5):
@@ -42,7 +43,8 @@ def churn_slots(counts=COUNTS, string_ids=True, seed=5):
         sel = (np.arange(n) + 13 * k) % 200
         ext = tuple(f"car-{int(i)}" for i in sel) if string_ids else tuple(int(i) * 7 + 3 for i in sel)
         veh = Vehicles(np.arange(n, dtype=np.int64), v.pos[sel], v.vel[sel], v.heading[sel], v.road[sel], ext)
-        out.append((k, veh, task_model.generate(cfg, slot_rng(seed, k, "churn.tasks"), n, min(40.0, 0.8 * n))))
+        load_mb = 0.0 if k == IDLE else min(40.0, 0.8 * n)
+        out.append((k, veh, task_model.generate(cfg, slot_rng(seed, k, "churn.tasks"), n, load_mb)))
     return out
 
 
@@ -234,6 +236,7 @@ def test_every_stage_replays_vehicles_that_come_and_go(churn, tmp_path, stages):
             assert {act.get(k) for k in ("src_vehicle", "dst_vehicle", "vehicle")} - {None} <= set(veh.ext)
     assert all(np.isfinite(x["objective"]) for x in m)
     assert m[0]["tasks"] == 0 and m[0]["success_rate"] == 1.0 and a[0]["vehicles"] == []
+    assert m[IDLE]["tasks"] == 0 and len(a[IDLE]["vehicles"]) == 20 and m[7]["tasks"] == 1
 
 
 def test_integer_ids_that_come_and_go_are_written_back_as_given(churn_int, tmp_path):

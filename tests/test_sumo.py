@@ -262,7 +262,7 @@ def test_simulate_warm_up_end_and_errors(tmp_path):
     assert res.exit_code == 2 and "--publish and/or --out" in res.output
 
 
-def _serve_and_simulate(tmp_path: Path, stages: list[str], n: int, extra: list[str] = ()) -> None:
+def _serve_and_simulate(tmp_path: Path, stages: list[str], n: int, extra: list[str]) -> None:
     port = free_tcp_port()
     ep = f"tcp/127.0.0.1:{port}"
     sets = ["--set", "bus.slot_deadline_ms=600000", "--set", "llm.wall_budget_ms=3600000"]
@@ -288,8 +288,9 @@ def _serve_and_simulate(tmp_path: Path, stages: list[str], n: int, extra: list[s
     pytest.param(("socp", "ddpg", "llm"), marks=pytest.mark.slow),    # the default stages
 ], ids=lambda s: "+".join(s))
 def test_simulate_publish_to_serve_equals_the_replay_of_its_trace(tmp_path, stages):
-    n = 40 if stages[2] != "llm" else 12
-    _serve_and_simulate(tmp_path, ["--trajectory", stages[0], "--resources", stages[1], "--macro", stages[2]], n)
+    # the LLM is slow: 12 slots from SUMO t = 100 s (the cell full, vehicles leaving and arriving)
+    n, extra = (40, []) if stages[2] != "llm" else (12, ["--start", "100"])
+    _serve_and_simulate(tmp_path, ["--trajectory", stages[0], "--resources", stages[1], "--macro", stages[2]], n, extra)
     sj, pj = json.loads((tmp_path / "serve.json").read_text()), json.loads((tmp_path / "sim.json").read_text())
     assert sj["slots"] == n and sj["status"]["errors_total"] == 0
     assert sj["status"]["missing_parts"] == {"vehicles": 0, "tasks": 0, "uavs": 0}

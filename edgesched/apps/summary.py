@@ -1,6 +1,7 @@
 """Run summary: the paper's metrics and stage latencies, aggregated over slots.
 
-Keys (an interface other tools read): ``slots, vehicles, uavs, success_rate, mean_delay_s,
+Keys (an interface other tools read): ``slots, vehicles`` (most in a slot), ``vehicles_min,
+vehicles_mean, uavs, success_rate, mean_delay_s,
 mean_normalized_delay, energy_j: {flight, compute, comm}, objective, coverage_metric,
 latency_ms: {<stage>: {p50, p99}, slot: {p50, p99}}, input_errors`` plus
 ``input_errors_by_kind, trajectory_fallbacks, checker, stages, seed, config_hash``.
@@ -29,12 +30,14 @@ class Summary:
         self.errors: Counter[str] = Counter()
         self.error_lines: list[str] = []
         self.vehicles = 0
+        self.vehicle_counts: list[int] = []     # per slot: vehicles come and go
         self.uavs = 0
         self.extra: dict[str, Any] = {}
 
     def add_slot(self, metrics: dict[str, Any], n_vehicles: int, n_uavs: int) -> None:
         self.metrics.append(metrics)
         self.vehicles = max(self.vehicles, n_vehicles)
+        self.vehicle_counts.append(int(n_vehicles))
         self.uavs = max(self.uavs, n_uavs)
 
     def add_error(self, kind: str, line: str) -> None:
@@ -77,6 +80,8 @@ class Summary:
         out = {
             "slots": n,
             "vehicles": self.vehicles,
+            "vehicles_min": min(self.vehicle_counts, default=0),
+            "vehicles_mean": float(np.mean(self.vehicle_counts)) if self.vehicle_counts else 0.0,
             "uavs": self.uavs,
             "tasks": tasks,
             "success_rate": succ / tasks if tasks else 0.0,
@@ -108,6 +113,8 @@ def format_table(summary: dict[str, Any]) -> str:
     rows = [
         ("slots", f"{summary['slots']}"),
         ("vehicles / UAVs", f"{summary['vehicles']} / {summary['uavs']}"),
+        *([("vehicles / slot min / mean", f"{summary['vehicles_min']} / {summary['vehicles_mean']:.1f}")]
+          if summary.get("vehicles_min", summary["vehicles"]) != summary["vehicles"] else []),
         ("tasks", f"{summary['tasks']}"),
         ("success rate", f"{summary['success_rate']:.4f}"),
         ("mean delay", f"{summary['mean_delay_s']:.4f} s"),

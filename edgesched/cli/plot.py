@@ -106,7 +106,7 @@ def trajectories(results: str, output: str, trace_path: str | None, n_slots: int
     inp = trace_slot(trace_path, slot, cfg)
     if inp is None:
         raise click.ClickException(f"{trace_path}: no slot {slot}")
-    index = {int(v): i for i, v in enumerate(inp.vehicles.ids.tolist())}
+    index = {v: i for i, v in enumerate(inp.vehicles.external_ids())}   # covered lists name external ids
     uav_by_id = {int(u["id"]): u for u in last["uavs"]}
     covered = [np.array([index[v] for v in uav_by_id[int(uid)].get("covered", []) if v in index], int)
                for uid in ids0]

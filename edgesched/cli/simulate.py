@@ -81,6 +81,7 @@ def simulate(sumocfg: str, publish: bool, out: str | None, rate: float, fast: bo
     from edgesched.apps.simulate import SimulateOptions, run_simulate
     from edgesched.apps.system import configure_logging
     from edgesched.io.bus import BusError
+    from edgesched.io.schemas import InputError
     from edgesched.io.sumo import SumoError
 
     if not publish and not out:
@@ -117,7 +118,7 @@ def simulate(sumocfg: str, publish: bool, out: str | None, rate: float, fast: bo
     try:
         s = run_simulate(sumocfg, cfg, opts, make_bus_options(mode, connect, listen, zenoh_config, multicast_scouting),
                          on_slot=on_slot, on_assigned=on_assigned, started=runner.append)
-    except (SumoError, BusError, ValueError, OSError) as exc:
+    except (SumoError, BusError, InputError, ValueError, OSError) as exc:
         raise click.ClickException(str(exc)) from None
     st = s["sumo_step_ms"]
     veh = s.get("vehicles") or {"min": 0, "mean": 0, "max": 0}
@@ -126,6 +127,8 @@ def simulate(sumocfg: str, publish: bool, out: str | None, rate: float, fast: bo
     rows = [("slots simulated", s["slots_simulated"]),
             ("vehicles min / mean / max", f"{veh['min']} / {veh['mean']:g} / {veh['max']}"),
             ("SUMO step / slot p50 / p99", f"{st['p50']:.2f} / {st['p99']:.2f} ms (mean {s['sumo_step_ms_mean']:.2f})")]
+    if s.get("sumo_warmup_ms"):
+        rows.append(("SUMO warm-up to --start", f"{s['sumo_warmup_ms']:.1f} ms"))
     if publish:
         lat = s["latency_ms"]
         rows += [("assignments received", s["assignments_received"]), ("timeouts", s["timeouts"]),

@@ -85,6 +85,7 @@ def import_sumo_cmd(src: str, output: str, net: str | None, slots: int | None, s
     """
     from edgesched.cli.common import EXIT_INPUT
     from edgesched.cli.simulate import parse_offset
+    from edgesched.io.schemas import InputError
     from edgesched.io.sumo import FcdError, SumoError, import_sumo
 
     try:
@@ -98,7 +99,7 @@ def import_sumo_cmd(src: str, output: str, net: str | None, slots: int | None, s
     except FcdError as exc:
         click.echo(f"Error: {exc}", err=True)
         sys.exit(EXIT_INPUT)
-    except (SumoError, ValueError, OSError) as exc:
+    except (SumoError, InputError, ValueError, OSError) as exc:
         raise click.ClickException(str(exc)) from None
     v = info["vehicles"]
     click.echo(f"wrote {info['path']}: {info['slots']} slots, {info['messages']} messages, {info['bytes']} bytes, "
