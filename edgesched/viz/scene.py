@@ -94,7 +94,9 @@ def frame_from_input(inp: SlotInput, uav_start: Mapping[int, tuple[float, float,
     """A :class:`SceneFrame` of a slot input; UAVs where the input reports them unless
     ``uav_start`` says otherwise."""
     start = uav_start if uav_start is not None else positions(inp.uavs.ids, inp.uavs.pos)
-    return SceneFrame(int(inp.slot), float(inp.t), np.asarray(inp.vehicles.ids), np.asarray(inp.vehicles.pos, float),
+    ext = getattr(inp.vehicles, "ext", None)           # the messages' ids (int or str), as the records carry them
+    ids = np.asarray(inp.vehicles.ids) if ext is None else np.array(list(ext), dtype=object)
+    return SceneFrame(int(inp.slot), float(inp.t), ids, np.asarray(inp.vehicles.pos, float),
                       np.asarray(inp.vehicles.heading, float), dict(start))
 
 
@@ -104,7 +106,9 @@ def frame_from_messages(vehicles: Mapping[str, Any], uavs: Mapping[str, Any] | N
     vs = vehicles["vehicles"]
     start = uav_start if uav_start is not None else (
         {int(u["id"]): (float(u["x"]), float(u["y"]), float(u["z"])) for u in uavs["uavs"]} if uavs else {})
-    return SceneFrame(int(vehicles["slot"]), float(vehicles["t"]), np.array([int(v["id"]) for v in vs], np.int64),
+    ids = [v["id"] for v in vs]
+    id_arr = np.array(ids, np.int64) if all(isinstance(i, int) for i in ids) else np.array(ids, dtype=object)
+    return SceneFrame(int(vehicles["slot"]), float(vehicles["t"]), id_arr,
                       np.array([[float(v["x"]), float(v["y"])] for v in vs], float).reshape(-1, 2),
                       np.array([float(v.get("heading", 0.0)) for v in vs], float), dict(start))
 
@@ -293,7 +297,7 @@ def build_scene(frame: SceneFrame, assignments: Mapping[str, Any], metrics: Mapp
 
     # vehicles and their links (the hot loop: ~50 entities a slot, kept lean)
     grid = grid_of(assignments, cfg)
-    by_id = {int(e["id"]): e for e in assignments.get("vehicles", ())}
+    by_id = {e["id"]: e for e in assignments.get("vehicles", ())}
     ln, wd, ht = (float(x) for x in v.vehicle_size_m)
     size = Vector3(x=ln, y=wd, z=ht)
     colour = {o: rgba(outcome_colour(o, cfg)) for o in (None, "served", "late", "failed")}
