@@ -9,6 +9,7 @@ call it, so they all schedule a slot the same way.  Everything that goes into th
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -18,6 +19,7 @@ import numpy as np
 from edgesched import records
 from edgesched.core.config import Config, config_hash
 from edgesched.core.contracts import (
+    MacroFeedback,
     MacroInput,
     MacroResult,
     OffloadProblem,
@@ -28,8 +30,9 @@ from edgesched.core.contracts import (
 )
 from edgesched.core.rng import slot_rng
 from edgesched.core.types import Allocation, Links, OffloadSolution, Outcome, SlotInput, TrajectoryResult
+from edgesched.macro.checker import check
 from edgesched.macro.registry import POLICIES as MACRO
-from edgesched.model.channels import dbm_to_w, link_rates
+from edgesched.model.channels import allocation_rates, dbm_to_w
 from edgesched.model.energy import flight_energy
 from edgesched.model.links import ShadowState, compute_links
 from edgesched.model.queues import simulate
@@ -89,6 +92,18 @@ class SlotResult:
     timings_ms: dict[str, float] = field(default_factory=dict)
 
 
+def action_subsets(n: int, full_up_to: int) -> list[tuple[int, ...]]:
+    """The proper, non-empty subsets of a plan of ``n`` actions tried as candidates: all of
+    them (in order) when ``n ≤ full_up_to``, else the prefixes."""
+    import itertools
+
+    if n <= 1:
+        return []
+    if n <= full_up_to:
+        return [c for k in range(1, n) for c in itertools.combinations(range(n), k)]
+    return [tuple(range(k)) for k in range(1, n)]
+
+
 class Pipeline:
     def __init__(self, cfg: Config, choice: StageChoice | None = None, seed: int = 0,
                  stage_options: dict[str, dict[str, Any]] | None = None,
@@ -113,21 +128,22 @@ class Pipeline:
 
     # ------------------------------------------------------------------ helpers
     def _problem(self, inp: SlotInput, links: Links, alloc: Allocation, e_flight: float) -> tuple[OffloadProblem, np.ndarray]:
-        rates = link_rates(alloc.rb_link, alloc.power_dbm, links.gain_db, self.cfg.channel.rb_bandwidth_hz)
+        rates = allocation_rates(alloc, links.gain_db, self.cfg.channel)
         prob = OffloadProblem(bits=inp.tasks.bits, deadline_s=inp.tasks.deadline_s, rates=rates,
                               power_w=dbm_to_w(alloc.power_dbm), assoc=links.assoc,
                               n_uavs=len(self.uav_ids), e_flight=e_flight)
         return prob, rates
 
     def _solve(self, label: str, prob: OffloadProblem, rates: np.ndarray, alloc: Allocation,
-               q_hat: np.ndarray, lp_ms: list[float]) -> Candidate:
+               q_hat: np.ndarray, lp_ms: list[float], warm: OffloadSolution | None = None) -> Candidate:
         t0 = time.perf_counter()
-        sol = self.offload.solve(prob, q_hat)
+        sol = self.offload.solve(prob, q_hat, warm=warm)
         lp_ms.append((time.perf_counter() - t0) * 1e3)
         return Candidate(label, alloc, rates, prob, sol, simulate(prob, sol.gamma, self.cfg))
 
     # ------------------------------------------------------------------ the slot
-    def run_slot(self, inp: SlotInput, reported_uav_pos: np.ndarray | None = None) -> SlotResult:
+    def run_slot(self, inp: SlotInput, reported_uav_pos: np.ndarray | None = None,
+                 macro_deadline: float | None = None) -> SlotResult:
         cfg = self.cfg
         timings: dict[str, float] = {}
         t_slot = time.perf_counter()
@@ -167,28 +183,56 @@ class Pipeline:
         # 5. macro-adjustment of failed / surplus tasks
         t0 = time.perf_counter()
         macro = self.macro.adjust(MacroInput(inp.slot, veh.ids, size, tasks.deadline_s, links, self.uav_ids,
-                                             alloc, rates, drl.solution, drl.outcome))
+                                             alloc, rates, drl.solution, drl.outcome, deadline=macro_deadline))
         timings["macro"] = (time.perf_counter() - t0) * 1e3
-        changed = not (np.array_equal(macro.alloc.rb_link, alloc.rb_link)
+        changed = not (np.array_equal(macro.alloc.cells, alloc.cells)
                        and np.array_equal(macro.alloc.power_dbm, alloc.power_dbm))
 
-        # 6. LP(2 …): Q̂ = the previous iteration's actual FIFO waits (iteration > 0)
-        prev = drl
+        # 6. LP(2 …) (iteration > 0): Q̂ = the previous solution's FIFO waits (paper, envelope), or its
+        #    service order (fifo), on the macro-adjusted allocation when the macro stage changed it
+        fifo = cfg.lp.queue_term == "fifo"
+        prev = plain = drl
+        mprob = mrates = None
         for it in range(1, cfg.lp.iterations):
-            q_prev = self.queues.previous(prev.outcome)
-            cand = self._solve(f"lp{it + 1}", prob, rates, alloc, q_prev, lp_ms)
-            candidates.append(cand)
+            q_prev = self.queues.previous(prev.outcome, prev.problem, prev.solution.gamma)
+            if not fifo:            # fifo: LP(1) is already the fixed point on the unchanged allocation
+                plain = self._solve(f"lp{it + 1}", prob, rates, alloc, q_prev, lp_ms, warm=plain.solution)
+                candidates.append(plain)
             if changed:
-                mprob, mrates = self._problem(inp, links, macro.alloc, e_flight)
-                mc = self._solve(f"macro-lp{it + 1}", mprob, mrates, macro.alloc, q_prev, lp_ms)
-                candidates.append(mc)
-                prev = mc
+                if mprob is None:
+                    mprob, mrates = self._problem(inp, links, macro.alloc, e_flight)
+                prev = self._solve(f"macro-lp{it + 1}", mprob, mrates, macro.alloc, q_prev, lp_ms, warm=prev.solution)
+                candidates.append(prev)
             else:
-                prev = cand
+                prev = plain
         without_macro = min((c for c in candidates if not c.label.startswith("macro")), key=lambda c: c.outcome.objective)
-        # the adjusted allocation is kept only if the objective does not get worse
-        final = min(candidates, key=lambda c: c.outcome.objective)
+        subsets = action_subsets(len(macro.actions), int(cfg.pipeline.action_subsets)) \
+            if cfg.pipeline.final == "best" and changed else []
+        if subsets:
+            # the macro stage's accepted actions are a plan whose parts are candidates too: every
+            # proper subset (in order) of a plan of ≤ pipeline.action_subsets actions, else its
+            # prefixes (the checker re-applies each; same Q̂ as the whole plan's LP)
+            minp = MacroInput(inp.slot, veh.ids, size, tasks.deadline_s, links, self.uav_ids, alloc, rates,
+                              drl.solution, drl.outcome)
+            for sub in subsets:
+                part = check([macro.actions[i] for i in sub], minp, cfg).alloc
+                kprob, krates = self._problem(inp, links, part, e_flight)
+                label = "macro-subset" + "".join(str(i + 1) for i in sub)
+                candidates.append(self._solve(label, kprob, krates, part, q_prev, lp_ms, warm=drl.solution))
+        if cfg.pipeline.final == "best":    # never worse than without the macro stage, by construction
+            final = min(candidates, key=lambda c: c.outcome.objective)
+            if final.label.startswith("macro-subset"):       # record what was applied: that subset
+                sub = [int(ch) - 1 for ch in final.label[len("macro-subset"):]]
+                macro = dataclasses.replace(macro, alloc=final.alloc, actions=[macro.actions[i] for i in sub],
+                                            info={**macro.info, "kept_actions": [i + 1 for i in sub]})
+        else:                               # Algorithm 1: LP(2)'s ratios on the (macro-adjusted) allocation
+            final = prev
         timings["lp"] = float(np.sum(lp_ms))
+        observe = getattr(self.macro, "observe", None)
+        if observe is not None:
+            observe(MacroFeedback(inp.slot, changed, final.label.startswith("macro"),
+                                  float(without_macro.outcome.objective - final.outcome.objective),
+                                  float(without_macro.outcome.objective)))
         self.queues.record(size, links.assoc, final.solution.gamma, final.outcome)
 
         # 7. learning hook (reward decoupling: Ψ_drl of the resources stage's own allocation)

@@ -11,6 +11,7 @@ import numpy as np
 from edgesched.core.config import Config
 from edgesched.core.contracts import MacroResult
 from edgesched.core.types import Allocation, Links, OffloadSolution, Outcome, SlotInput, TrajectoryResult
+from edgesched.io.ids import externalize_assignments
 from edgesched.model.coverage import r_t
 
 OUT_DECIMALS = 6      # floats in the assignments record
@@ -20,11 +21,18 @@ def _r(x: float) -> float:
     return float(round(float(x), OUT_DECIMALS)) + 0.0   # + 0.0 turns -0.0 into 0.0
 
 
+def cell_list(row: np.ndarray) -> list[list[int]]:
+    """One link's cells as ``[[rb, time units], …]`` (RBs ascending, only those it holds)."""
+    r = np.flatnonzero(row)
+    return [[int(i), int(n)] for i, n in zip(r.tolist(), row[r].tolist())]
+
+
 def assignments(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Links, alloc: Allocation,
                 sol: OffloadSolution, out: Outcome, macro: MacroResult, macro_policy: str, final_label: str,
                 changed: bool, uav_ids: np.ndarray, cfg_hash: str, stages: dict[str, str]) -> dict[str, Any]:
     """The slot's ``edgesched.Assignments`` message: deterministic, no timings."""
-    owner = alloc.rb_link
+    cells = alloc.cells
+    labels = out.labels()
     vehicles = []
     for m, vid in enumerate(inp.vehicles.ids.tolist()):
         u = int(links.assoc[m])
@@ -32,8 +40,8 @@ def assignments(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: 
             "id": int(vid),
             "size_mb": _r(inp.tasks.size_mb[m]),
             "uav": int(uav_ids[u]) if u >= 0 else None,
-            "rbs_v2i": np.flatnonzero(owner == 2 * m).tolist(),
-            "rbs_g2a": np.flatnonzero(owner == 2 * m + 1).tolist(),
+            "cells_v2i": cell_list(cells[m, 0]),
+            "cells_g2a": cell_list(cells[m, 1]),
             "power_dbm_v2i": _r(alloc.power_dbm[m, 0]),
             "power_dbm_g2a": _r(alloc.power_dbm[m, 1]),
             "gamma_local": _r(sol.gamma[m, 0]),
@@ -42,6 +50,7 @@ def assignments(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: 
             "t_pred_s": _r(sol.t_pred[m]),
             "t_sim_s": _r(min(out.t_total[m], 1e9)),
             "success": bool(out.success[m]) if out.active[m] else None,
+            "outcome": labels[m],
         })
     fallback_set = set(traj.info.get("fallback_uavs", []))
     uavs = []
@@ -62,8 +71,10 @@ def assignments(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: 
         "rationale": macro.rationale,
         "info": macro.info,
     }
-    return {"slot": int(inp.slot), "t": _r(inp.t), "config_hash": cfg_hash,
-            "stages": stages, "vehicles": vehicles, "uavs": uavs, "macro": macro_rec}
+    rec = {"slot": int(inp.slot), "t": _r(inp.t), "config_hash": cfg_hash, "stages": stages,
+           "grid": {"n_rb": int(alloc.n_rb), "time_units": int(alloc.time_units)},
+           "vehicles": vehicles, "uavs": uavs, "macro": macro_rec}
+    return externalize_assignments(rec, inp.vehicles)   # internal indices → the messages' vehicle ids
 
 
 def metrics(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Links, out: Outcome, final_label: str,
@@ -79,8 +90,11 @@ def metrics(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Link
         "slot": int(inp.slot),
         "tasks": n_act,
         "successes": int(out.success.sum()),
+        "offered_mb": float(inp.tasks.size_mb.sum()),
+        "served_mb": float(inp.tasks.size_mb[out.success].sum()),
+        "failed_tasks": int((out.dropped & out.active).sum()) if out.dropped is not None else 0,
         "success_rate": float(out.success.sum() / n_act) if n_act else 1.0,
-        "mean_delay_s": float(out.t_total[act].mean()) if n_act else 0.0,
+        "mean_delay_s": float(_delay_for_mean(out, inp.tasks.deadline_s, cfg)[act].mean()) if n_act else 0.0,
         "normalized_delay": float(out.normalized_delay),
         "objective": float(out.objective),
         "objective_without_macro": float(objective_without_macro),
@@ -89,15 +103,25 @@ def metrics(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Link
         "covered_vehicles": int(links.alpha.any(axis=0).sum()) if links.alpha.size else 0,
         "double_covered": int((links.alpha.sum(axis=0) > 1).sum()) if links.alpha.size else 0,
         "trajectory_fallbacks": int(traj.fallbacks),
+        # MADQN: UAVs whose greedy move was unsafe (action masking chose another); others: 0
+        "trajectory_masked": int(traj.info.get("masked_moves", 0)),
         "trajectory_solve_ms": [float(x) for x in traj.solve_ms],
         "lp_solve_ms": [float(x) for x in timings.get("lp_solves", [])],
         "final": final_label,
         "macro_called": bool(macro.info.get("called", False)),
+        "macro_decided_by": str(macro.info.get("decided_by", "none")),   # llm | heuristic (a fallback) | none
         "macro_kept": final_label.startswith("macro"),
         "checker": {"accepted": len(macro.actions), "rejected": len(macro.rejected),
                     "by_reason": _count_reasons(macro.rejected)},
         "latency_ms": lat,
     }
+
+
+def _delay_for_mean(out: Outcome, deadline_s: np.ndarray, cfg: Config) -> np.ndarray:
+    """T_m as the objective counts it: a failed task (a part dropped or unsendable) is one
+    slot late, T_max + Δt (``model.queues.simulate``), never infinite."""
+    dropped = out.dropped if out.dropped is not None else ~np.isfinite(out.t_total)
+    return np.where(dropped | ~np.isfinite(out.t_total), np.asarray(deadline_s, float) + cfg.fleet.slot_s, out.t_total)
 
 
 def _count_reasons(rejected: list[dict]) -> dict[str, int]:

@@ -41,13 +41,13 @@ def test_heuristic_moves_rbs_to_the_late_link_and_is_deterministic():
     for seed in range(30):
         inp = synthetic_input(seed, CFG, n_vehicles=12)
         r1, r2 = stage.adjust(inp), stage.adjust(inp)
-        assert r1.actions == r2.actions and np.array_equal(r1.alloc.rb_link, r2.alloc.rb_link)
+        assert r1.actions == r2.actions and np.array_equal(r1.alloc.cells, r2.alloc.cells)
         if any(a["type"] == "transfer_rb" for a in r1.actions):
             break
     else:
         pytest.fail("no synthetic slot with a transfer")
     assert r1.info["called"] and r1.info["accepted"] == len(r1.actions) and r1.info["rejected"] == 0
-    before, after = inp.alloc.counts(12), r1.alloc.counts(12)
+    before, after = inp.alloc.counts(), r1.alloc.counts()
     idx = {int(v): m for m, v in enumerate(inp.vehicle_ids)}
     for a in r1.actions:
         if a["type"] == "transfer_rb":
@@ -84,3 +84,29 @@ def test_heuristic_in_the_pipeline_end_to_end(tmp_path):
             [v["id"] for v in r.assignments["vehicles"]]), np.array([v["size_mb"] for v in r.assignments["vehicles"]]),
             np.ones(len(r.assignments["vehicles"])), r.links, np.arange(1), r.drl.alloc, r.drl.rates,
             r.drl.solution, r.drl.outcome), CFG) == []
+
+
+def test_a_part_of_the_plan_is_kept_when_it_is_better_and_recorded_as_applied():
+    """pipeline.final = best with action_subsets: the published allocation is the checker's
+    result of the recorded actions, and never worse than the slot without the macro stage."""
+    from edgesched.apps.replay import run_replay
+    from edgesched.core.contracts import StageChoice
+    from edgesched.macro.checker import check
+
+    choice = StageChoice(trajectory="socp", resources="uniform", macro="heuristic")
+    seen = []
+    run_replay("traces/dense.mcap", CFG, choice, seed=3, slots=30, on_slot=seen.append)
+    labels = [r.final.label for r in seen]
+    assert any(lab.startswith("macro") for lab in labels)
+    for r in seen:
+        m = r.metrics
+        assert m["objective"] <= m["objective_without_macro"] + 1e-9
+        if r.final.label.startswith("macro-subset"):
+            kept = r.macro.info["kept_actions"]
+            assert len(r.macro.actions) == len(kept) and kept == sorted(kept) and kept[0] >= 1
+        if r.final.label.startswith("macro"):
+            inp = MacroInput(r.slot, np.array([v["id"] for v in r.assignments["vehicles"]]),
+                             np.array([v["size_mb"] for v in r.assignments["vehicles"]]), r.drl.problem.deadline_s,
+                             r.links, np.arange(len(r.assignments["uavs"])), r.drl.alloc, r.drl.rates,
+                             r.drl.solution, r.drl.outcome)
+            assert np.array_equal(check(r.macro.actions, inp, CFG).alloc.cells, r.final.alloc.cells)

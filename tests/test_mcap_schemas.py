@@ -1,8 +1,9 @@
-"""The MCAP files are self-contained: every message of a freshly generated trace, of a results
-file and of a recording validates with an independent validator (the `jsonschema` package,
-Draft 2020-12) using only the schema stored inside the file (no registry, no file system),
-every `$ref` resolves inside that schema and only standard keywords are used (what Ajv's
-strict mode, Foxglove's TypeScript reader, needs)."""
+"""The MCAP files are self-contained: every JSON message of a freshly generated trace, of a
+results file and of a recording validates with an independent validator (the `jsonschema`
+package, Draft 2020-12) using only the schema stored inside the file (no registry, no file
+system), every `$ref` resolves inside that schema and only standard keywords are used (what
+Ajv's strict mode, Foxglove's TypeScript reader, needs).  The Foxglove scene channels of a
+results file (protobuf) decode with the descriptors stored in the file alone."""
 
 from __future__ import annotations
 
@@ -60,13 +61,35 @@ def resolve_local(schema: dict, ref: str):
     return node
 
 
+def protobuf_class(schema):
+    """The message class of a protobuf channel, from the FileDescriptorSet in the file only."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    fds = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
+    pool = descriptor_pool.DescriptorPool()
+    for f in fds.file:
+        pool.Add(f)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+
+
 def check_file(path: Path) -> Counter:
     """Validate every message against its channel's embedded schema; returns messages per topic."""
     counts: Counter = Counter()
     checked: dict[int, Draft202012Validator] = {}
     with open(path, "rb") as fh:
         for schema, channel, message in make_reader(fh).iter_messages():
-            assert schema is not None and schema.encoding == "jsonschema" and channel.message_encoding == "json"
+            assert schema is not None
+            if schema.encoding == "protobuf":            # the Foxglove scene topics
+                assert channel.message_encoding == "protobuf"
+                if schema.id not in checked:
+                    checked[schema.id] = protobuf_class(schema)
+                from google.protobuf.unknown_fields import UnknownFieldSet
+
+                msg = checked[schema.id].FromString(message.data)
+                assert msg.ListFields() and len(UnknownFieldSet(msg)) == 0, channel.topic   # every field known
+                counts[channel.topic] += 1
+                continue
+            assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
             if schema.id not in checked:
                 doc = json.loads(schema.data)
                 assert validators.validator_for(doc) is Draft202012Validator, schema.name
@@ -102,8 +125,9 @@ def test_every_trace_message_validates_with_the_schema_inside_the_file(files):
 
 def test_every_results_message_validates_and_the_channels_are_the_documented_ones(files):
     # README: a results file holds `assignments` and `metrics` (the UAV commands are inside the
-    # assignments, `uavs`); a recording of the bus adds `uav_command`
-    assert check_file(files["results"]) == {"assignments": 6, "metrics": 6}
+    # assignments, `uavs`) and, unless --no-scene, the Foxglove `scene` and `transforms`; a
+    # recording of the bus adds `uav_command`
+    assert check_file(files["results"]) == {"assignments": 6, "metrics": 6, "scene": 6, "transforms": 6}
 
 
 def test_a_recording_with_every_schema_validates(files, tmp_path):
@@ -111,7 +135,8 @@ def test_a_recording_with_every_schema_validates(files, tmp_path):
     with the topic's schema), the UAV commands taken from a results file."""
     out = tmp_path / "rec.mcap"
     with open(files["results"], "rb") as fh:
-        msgs = [(c.topic, m.log_time, m.data) for _, c, m in make_reader(fh).iter_messages()]
+        msgs = [(c.topic, m.log_time, m.data) for _, c, m in make_reader(fh).iter_messages()
+                if c.message_encoding == "json"]
     with JsonMcapWriter(out, None, {}) as w:
         for topic, t, data in msgs:
             w.write_raw(topic, data, t, schema_name=topic)

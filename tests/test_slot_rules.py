@@ -138,7 +138,7 @@ def test_a_jump_candidate_is_kept_as_its_bytes_and_parsed_only_for_a_jump():
                 s.a.add(kind, parse_message(kind, raw), 5.0, raw=raw)
     (a, b) = s.a.due(5.0)
     assert (a.inp.slot, b.inp.slot) == (1000, 1001) and a.complete and s.a.jumps == 1
-    assert a.inp.vehicles.ids.tolist() == [1, 2, 3] and a.inp.tasks.size_mb.tolist() == [1.0, 1.0, 0.0]
+    assert a.inp.vehicles.external_ids() == [1, 2, 3] and a.inp.tasks.size_mb.tolist() == [1.0, 1.0, 0.0]
     # tasks that came before their slot's vehicles, checked when the vehicles come
     for slot in (2000, 2001):
         for kind, obj in (("tasks", tasks(slot, [1, 9])), ("tasks", tasks(slot, [1, 2])), ("vehicles", veh(slot, [1, 2]))):

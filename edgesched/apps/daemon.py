@@ -101,8 +101,9 @@ from edgesched.io.bus import (
     sample_payload,
     zenoh_config,
 )
+from edgesched.io.ids import VehicleIds
 from edgesched.io.limits import Limits, clamp_to_box, command_violations, range_error
-from edgesched.io.messages import assemble, uavs_from_msg, vehicles_from_msg
+from edgesched.io.messages import assemble, ext_id, uavs_from_msg, vehicles_from_msg
 from edgesched.io.schemas import ERROR_KINDS, InputError, dumps, leading_slot, parse_message
 from edgesched.io.security import check_listeners
 from edgesched.pipeline import Pipeline, SlotResult
@@ -111,15 +112,15 @@ STATUS_SCHEMA = "edgesched.Status"   # documented in README (no schema file: an 
 
 
 # ------------------------------------------------------------------ slot assembly
-def _vehicle_ids(msg: Mapping[str, Any]) -> np.ndarray:
-    return np.sort(np.array([e["id"] for e in msg["vehicles"]], dtype=np.int64))
+def _vehicle_ids(msg: Mapping[str, Any]) -> frozenset:
+    """The external vehicle ids of a ``vehicles`` message (int or str)."""
+    return frozenset(ext_id(e["id"]) for e in msg["vehicles"])
 
 
-def _unknown_task(msg: Mapping[str, Any], ids: np.ndarray) -> int | None:
-    """Index of the first task whose vehicle is not in ``ids`` (sorted), else None."""
+def _unknown_task(msg: Mapping[str, Any], ids: frozenset) -> int | None:
+    """Index of the first task whose vehicle is not in ``ids``, else None."""
     for i, e in enumerate(msg["tasks"]):
-        k = int(np.searchsorted(ids, e["vehicle_id"]))
-        if k >= len(ids) or ids[k] != e["vehicle_id"]:
+        if ext_id(e["vehicle_id"]) not in ids:
             return i
     return None
 
@@ -131,12 +132,12 @@ def check_ids(kind: str, obj: Mapping[str, Any]) -> None:
     elif kind == "uavs":
         uavs_from_msg(obj)
     else:
-        seen: set[int] = set()
+        seen: set = set()
         for i, e in enumerate(obj["tasks"]):
-            if e["vehicle_id"] in seen:
+            if ext_id(e["vehicle_id"]) in seen:
                 raise InputError("duplicate_id", f"id {e['vehicle_id']} appears more than once", slot=obj["slot"],
                                  field=f"tasks[{i}].vehicle_id", topic="tasks")
-            seen.add(e["vehicle_id"])
+            seen.add(ext_id(e["vehicle_id"]))
 
 
 @dataclass
@@ -205,7 +206,8 @@ class SlotAssembler:
         self.waiting_since: float | None = None     # first part accepted since the last served slot
         self.last: dict[str, dict | None] = {k: None for k in STATE_KINDS}
         self.fleet: frozenset[int] | None = None
-        self.recent: OrderedDict[int, np.ndarray] = OrderedDict()   # slot → sorted vehicle ids
+        self.recent: OrderedDict[int, frozenset] = OrderedDict()   # slot → its external vehicle ids
+        self.ids = VehicleIds(cfg.fleet.forget_after_slots)         # external vehicle ids → internal indices
         self.late: Counter[str] = Counter()
         self.missing: Counter[str] = Counter()
         self.dropped = 0            # slots that could not be assembled (or were abandoned by a jump)
@@ -491,8 +493,8 @@ class SlotAssembler:
             if p.tasks is not None:
                 parts["tasks"] = p.tasks
             elif self.last["tasks"] is not None:
-                ids = set(_vehicle_ids(parts["vehicles"]).tolist())
-                keep = [e for e in self.last["tasks"]["tasks"] if e["vehicle_id"] in ids]
+                ids = _vehicle_ids(parts["vehicles"])
+                keep = [e for e in self.last["tasks"]["tasks"] if ext_id(e["vehicle_id"]) in ids]
                 parts["tasks"] = {"slot": slot, "t": parts["vehicles"]["t"], "tasks": keep}
                 missing.append("tasks")
         uav_src = p.uavs if p.uavs is not None else self.last["uavs"]
@@ -511,7 +513,7 @@ class SlotAssembler:
                                      field=absent[0], topic=absent[0]))
             return None
         try:
-            inp = assemble(slot, parts, self.cfg)
+            inp = assemble(slot, parts, self.cfg, self.ids)
         except InputError as exc:
             self.dropped += 1
             self.on_error(exc)
@@ -519,7 +521,7 @@ class SlotAssembler:
         for k in ("vehicles", "tasks"):
             if getattr(p, k) is not None:
                 self.last[k] = getattr(p, k)
-        self.recent[slot] = np.asarray(inp.vehicles.ids, np.int64)   # sorted by id (vehicles_from_msg)
+        self.recent[slot] = frozenset(inp.vehicles.external_ids())
         while len(self.recent) > self.cfg.bus.recent_slots:
             self.recent.popitem(last=False)
         if self.fleet is None:
@@ -537,6 +539,8 @@ class ServeOptions:
     idle_exit_s: float | None = None
     log_level: str = "info"
     quiet: bool = False
+    scene: bool | None = None          # Foxglove scene topics in --out (None: viz.scene)
+    foxglove: str | None = None        # live Foxglove view on [HOST:]PORT
 
 
 def stage_options_for_serve(seed: int) -> dict[str, dict[str, Any]]:
@@ -590,6 +594,7 @@ class Daemon:
         self.state = "starting"
         self.t_start = time.monotonic()
         self.slots_served = 0
+        self.late_slots = 0                # published after bus.publish_deadline_ms
         self.slot_failures = 0
         self.dropped_at_stop = 0
         self.last_slot: dict[str, Any] | None = None
@@ -599,6 +604,8 @@ class Daemon:
         self.model: dict[str, Any] = {}
         self._last_uav: dict[int, np.ndarray] = {}   # last reported position per UAV id
         self.result: dict[str, Any] = {}
+        self.scenes: Any = None        # edgesched.viz: scene topics in --out, the live Foxglove view
+        self.live: Any = None
         from edgesched.apps.summary import Summary
         self.summary = Summary()
 
@@ -690,7 +697,7 @@ class Daemon:
                 "version": __version__, "pid": os.getpid(), "config_hash": config_hash(self.cfg),
                 "stages": self.choice.as_dict(), "seed": self.seed, "model": self.model,
                 "uptime_s": round(time.monotonic() - self.t_start, 3),
-                "slots_served": self.slots_served, "slots_dropped": a.dropped, "slot_failures": self.slot_failures,
+                "slots_served": self.slots_served, "late_slots": self.late_slots, "slots_dropped": a.dropped, "slot_failures": self.slot_failures,
                 "messages_received": self.received, "queue_dropped": self.queue_dropped,
                 "errors": errors, "errors_total": int(sum(errors.values())),
                 "late_parts": {k: a.late.get(k, 0) for k in STATE_KINDS},
@@ -748,12 +755,21 @@ class Daemon:
             pubs = Publishers(session)
             pubs.declare(self.keys.offload, "assignments")
             pubs.declare(self.keys.metrics, "metrics")
+            attach = getattr(self.pipeline.trajectory, "attach_bus", None)
+            if callable(attach):      # --trajectory socp-distributed: its agents talk on this session
+                attach(session, self.keys)
             if self.opts.out:
                 from edgesched.apps.replay import RESULT_TOPICS, run_metadata
                 from edgesched.io.trace import JsonMcapWriter
                 Path(self.opts.out).parent.mkdir(parents=True, exist_ok=True)
                 writer = JsonMcapWriter(self.opts.out, RESULT_TOPICS, run_metadata(
                     self.cfg, self.choice, self.seed, None, {"source": "serve", "cell": self.cfg.bus.cell}))
+            from edgesched.viz.live import start_live
+            from edgesched.viz.scene_file import scene_recorder
+            self.scenes = scene_recorder(writer, self.cfg, self.opts.scene, mode="reported")
+            self.live = start_live(self.cfg, self.opts.foxglove, f"edgesched serve {self.keys.base}", "reported")
+            if self.live is not None:
+                self.endpoints["foxglove"] = self.live.url
             decl.append(session.declare_queryable(self.keys.status, self._on_status))
             for kind in STATE_KINDS:
                 decl.append(session.declare_subscriber(self.keys.state(kind), self._on_state(kind)))
@@ -780,6 +796,9 @@ class Daemon:
                         obj.undeclare()
                     except Exception:  # noqa: BLE001
                         pass
+            detach = getattr(getattr(self.pipeline, "trajectory", None), "detach_bus", None)
+            if callable(detach):
+                detach()
             if session is not None:
                 try:
                     session.close()
@@ -788,6 +807,8 @@ class Daemon:
             self.rlog.flush(force=True)      # the counts of the last interval
             if writer is not None:
                 writer.close()
+            if self.live is not None:
+                self.live.close()
             if self.pipeline is not None:
                 self.pipeline.flush_feedback()
             self._write_summary()
@@ -868,7 +889,8 @@ class Daemon:
         t_start = time.monotonic()
         with structlog.contextvars.bound_contextvars(slot=int(inp.slot)):
             try:
-                res: SlotResult = self.pipeline.run_slot(inp, reported_uav_pos=self._reported_pos(inp))
+                due = rs.first + (self.cfg.bus.publish_deadline_ms - self.cfg.bus.macro_reserve_ms) / 1e3
+                res: SlotResult = self.pipeline.run_slot(inp, reported_uav_pos=self._reported_pos(inp), macro_deadline=due)
             except Exception as exc:  # noqa: BLE001 - one bad slot must not stop the daemon
                 with self.lock:
                     self.slot_failures += 1
@@ -884,13 +906,21 @@ class Daemon:
                 t_ns = int(round(res.t * 1e9))
                 writer.write_raw("assignments", a_bytes, t_ns)
                 writer.write_raw("metrics", m_bytes, t_ns)
+                if self.scenes is not None:
+                    self.scenes.slot(inp, res.assignments, res.metrics, t_ns)
+            if self.live is not None:
+                self.live.submit(inp, res.assignments, res.metrics, (a_bytes, m_bytes))
             self.summary.add_slot(res.metrics, len(inp.vehicles), len(inp.uavs.ids))
             last = {"slot": int(inp.slot), "latency_ms": round(float(res.timings_ms["slot"]), 3),
                     "queue_ms": round((t_start - rs.first) * 1e3, 3), "total_ms": round((t_done - rs.first) * 1e3, 3),
                     "complete": rs.complete, "missing": list(rs.missing)}
+            late = last["total_ms"] > self.cfg.bus.publish_deadline_ms
             with self.lock:
                 self.slots_served += 1
+                self.late_slots += int(late)
                 self.last_slot = last
+            if late:
+                self.log.warning("slot_late", total_ms=last["total_ms"], deadline_ms=self.cfg.bus.publish_deadline_ms)
             m = res.metrics
             self.log.info("slot", tasks=m["tasks"], success_rate=round(m["success_rate"], 4),
                           objective=round(m["objective"], 4), latency_ms=last["latency_ms"], total_ms=last["total_ms"],
@@ -916,7 +946,9 @@ class Daemon:
         result.update({"stages": self.choice.as_dict(), "seed": self.seed, "config_hash": config_hash(self.cfg),
                        "source": "serve", "stop_reason": self.stop_reason or "end",
                        "dropped_at_stop": self.dropped_at_stop, "status": self.status()})
-        for name in ("resources", "macro"):
+        if self.live is not None:
+            result["foxglove_live"] = self.live.stats.as_dict()
+        for name in ("trajectory", "resources", "macro"):
             extra = getattr(getattr(self.pipeline, name, None), "summary", None)
             if callable(extra):
                 try:

@@ -1,6 +1,7 @@
 """Run summary: the paper's metrics and stage latencies, aggregated over slots.
 
-Keys (an interface other tools read): ``slots, vehicles, uavs, success_rate, mean_delay_s,
+Keys (an interface other tools read): ``slots, vehicles`` (most in a slot), ``vehicles_min,
+vehicles_mean, uavs, success_rate, mean_delay_s,
 mean_normalized_delay, energy_j: {flight, compute, comm}, objective, coverage_metric,
 latency_ms: {<stage>: {p50, p99}, slot: {p50, p99}}, input_errors`` plus
 ``input_errors_by_kind, trajectory_fallbacks, checker, stages, seed, config_hash``.
@@ -29,12 +30,14 @@ class Summary:
         self.errors: Counter[str] = Counter()
         self.error_lines: list[str] = []
         self.vehicles = 0
+        self.vehicle_counts: list[int] = []     # per slot: vehicles come and go
         self.uavs = 0
         self.extra: dict[str, Any] = {}
 
     def add_slot(self, metrics: dict[str, Any], n_vehicles: int, n_uavs: int) -> None:
         self.metrics.append(metrics)
         self.vehicles = max(self.vehicles, n_vehicles)
+        self.vehicle_counts.append(int(n_vehicles))
         self.uavs = max(self.uavs, n_uavs)
 
     def add_error(self, kind: str, line: str) -> None:
@@ -77,9 +80,12 @@ class Summary:
         out = {
             "slots": n,
             "vehicles": self.vehicles,
+            "vehicles_min": min(self.vehicle_counts, default=0),
+            "vehicles_mean": float(np.mean(self.vehicle_counts)) if self.vehicle_counts else 0.0,
             "uavs": self.uavs,
             "tasks": tasks,
             "success_rate": succ / tasks if tasks else 0.0,
+            "served_bit_share": (sum(m.get("served_mb", 0.0) for m in ms) / offered) if (offered := sum(m.get("offered_mb", 0.0) for m in ms)) else 0.0,
             "mean_delay_s": delay_sum / tasks if tasks else 0.0,
             "mean_normalized_delay": norm_sum / tasks if tasks else 0.0,
             "energy_j": {k: float(np.mean([m["energy_j"][k] for m in ms])) if ms else 0.0
@@ -90,8 +96,12 @@ class Summary:
             "covered_vehicles": mean("covered_vehicles"),
             "double_covered": mean("double_covered"),
             "trajectory_fallbacks": int(sum(m.get("trajectory_fallbacks", 0) for m in ms)),
+            "trajectory_masked": int(sum(m.get("trajectory_masked", 0) for m in ms)),
             "macro_calls": int(sum(1 for m in ms if m.get("macro_called"))),
             "macro_kept": int(sum(1 for m in ms if m.get("macro_kept"))),
+            # who decided each slot's adjustment, and whose adjustments were kept
+            "macro_decided_by": _tally(m.get("macro_decided_by", "none") for m in ms),
+            "macro_kept_by": _tally(m.get("macro_decided_by", "none") for m in ms if m.get("macro_kept")),
             "checker": {"accepted": checker["accepted"], "rejected": checker["rejected"],
                         "by_reason": dict(sorted(checker["by_reason"].items()))},
             "latency_ms": {k: percentiles(v) for k, v in sorted(lat.items())},
@@ -102,14 +112,24 @@ class Summary:
         return out
 
 
+def _tally(xs: Any) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for x in xs:
+        out[str(x)] = out.get(str(x), 0) + 1
+    return dict(sorted(out.items()))
+
+
 def format_table(summary: dict[str, Any]) -> str:
     """The end-of-run table printed by replay and serve."""
     e = summary["energy_j"]
     rows = [
         ("slots", f"{summary['slots']}"),
         ("vehicles / UAVs", f"{summary['vehicles']} / {summary['uavs']}"),
+        *([("vehicles / slot min / mean", f"{summary['vehicles_min']} / {summary['vehicles_mean']:.1f}")]
+          if summary.get("vehicles_min", summary["vehicles"]) != summary["vehicles"] else []),
         ("tasks", f"{summary['tasks']}"),
         ("success rate", f"{summary['success_rate']:.4f}"),
+        ("served-bit share", f"{summary['served_bit_share']:.4f}"),
         ("mean delay", f"{summary['mean_delay_s']:.4f} s"),
         ("mean normalised delay", f"{summary['mean_normalized_delay']:.4f}"),
         ("energy / slot: flight", f"{e['flight']:.1f} J"),
@@ -120,9 +140,15 @@ def format_table(summary: dict[str, Any]) -> str:
         ("covered vehicles / slot", f"{summary['covered_vehicles']:.2f}"),
         ("trajectory fallbacks", f"{summary['trajectory_fallbacks']}"),
         ("macro calls / kept", f"{summary['macro_calls']} / {summary['macro_kept']}"),
+        ("macro decided by (kept)", ", ".join(f"{k} {v} ({summary.get('macro_kept_by', {}).get(k, 0)})"
+                                               for k, v in summary.get("macro_decided_by", {}).items()) or "-"),
         ("checker accepted / rejected", f"{summary['checker']['accepted']} / {summary['checker']['rejected']}"),
         ("input errors", f"{summary['input_errors']}"),
     ]
+    llm = summary.get("macro_llm")
+    if llm:
+        rows.append(("LLM calls: decided / complete", f"{llm['calls']}: {llm.get('decided', 0)} / {llm.get('complete', 0)}"))
+        rows.append(("LLM fallbacks by reason", ", ".join(f"{k} {v}" for k, v in llm.get("fallback_reasons", {}).items()) or "none"))
     for k, v in summary["latency_ms"].items():
         if v["n"]:
             rows.append((f"latency {k} p50 / p99", f"{v['p50']:.3f} / {v['p99']:.3f} ms"))

@@ -12,15 +12,19 @@ from edgesched import __version__
 # (module under edgesched.cli, attribute) — one entry per top-level command.
 COMMANDS = [
     ("replay", "replay"),
+    ("simulate", "simulate"),
     ("serve", "serve"),
     ("serve", "router"),
     ("zenoh_config", "zenoh_config_cmd"),
+    ("uav_agent", "uav_agent"),
     ("record", "record"),
     ("trace", "trace"),
     ("train", "train"),
     ("plot", "plot"),
     ("profile_llm", "profile_llm"),
+    ("llm_examples", "llm_examples"),
     ("evaluate", "eval_cmd"),
+    ("bound", "bound"),
     ("config_cmd", "config"),
 ]
 

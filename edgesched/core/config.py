@@ -29,7 +29,7 @@ TR36885 = "3GPP TR 36.885 urban case"
 LAB = "lab V2X simulator (qiongwu86, Environment.py)"
 ZENG = "Zeng, Xu, Zhang, IEEE TWC 2019, Table I"
 ASSUME = "assumption (the paper leaves it open)"
-TUNED = "tuned here; see README 'Configuration'"
+TUNED = "tuned here (benchmarks/tune_socp.py for [socp]; the training runs in models/*.json for the learners)"
 IMPL = "implementation choice"
 
 
@@ -39,10 +39,11 @@ SIGNED_UNITS = {"dB", "dBm", "dBi", "dBm/Hz", "dB/dec", "Mb²"}
 
 
 def c(default: Any, source: str, unit: str = "", doc: str = "", lo: float | None = None, hi: float | None = None,
-      lo_open: bool = False) -> Any:
+      lo_open: bool = False, hashed: bool = True) -> Any:
     """A config field with its source, unit, a one-line description and its valid range
-    [``lo``, ``hi``] (``lo_open``: lo itself excluded)."""
-    meta = {"source": source, "unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open}
+    [``lo``, ``hi``] (``lo_open``: lo itself excluded).  ``hashed=False``: an execution knob
+    that cannot change any result (CPUs, retries, memory): left out of ``config_hash``."""
+    meta = {"source": source, "unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open, "hashed": hashed}
     if isinstance(default, (list, dict)):
         return field(default_factory=lambda d=default: type(d)(d), metadata=meta)
     return field(default=default, metadata=meta)
@@ -64,6 +65,10 @@ class FleetConfig:
     n_vehicles: int = c(50, PAPER, "", "vehicles M", lo=1)
     n_uavs: int = c(5, PAPER, "", "UAVs U")
     slot_s: float = c(1.0, PAPER, "s", "slot length Δt", lo=0, lo_open=True)
+    forget_after_slots: int = c(60, IMPL + ": a vehicle away 60 slots (≥ 600 m at the paper's 10 m/s, 12 × the shadowing "
+                                "decorrelation distance D_c = 50 m) comes back with nothing worth remembering",
+                                "slots", "state kept per vehicle (id map, shadowing) is dropped after this many slots "
+                                "without the vehicle; it then returns as a new vehicle", lo=1)
 
 
 @dataclass(frozen=True)
@@ -121,6 +126,11 @@ class ChannelConfig:
     omega_b: float = c(0.16, PAPER, "", "LoS probability parameter ω_b")
     rician_k_db: float = c(10.0, LAB + " (ricianSim.py)", "dB", "G2A Rician factor K")
 
+    rb_time_units: int = c(10, "3GPP TS 38.214 §8.1.4 / TS 36.213 §14.1.1.4B: NR-/LTE-V2X semi-persistent "
+                              "scheduling reserves resources with a 100 ms resource-reservation interval, so a 1 s "
+                              "slot holds 10 reservation periods; 1 = the frequency-only grid (one owner per RB)",
+                           "", "time units per slot of the time–frequency grid (a cell = one RB for one unit)", lo=1)
+
     @property
     def n_rb(self) -> int:
         """Resource blocks in the band (eq. 7): floor(10 MHz / 180 kHz) = 55."""
@@ -134,6 +144,11 @@ class ComputeConfig:
     f_vehicle_hz: float = c(0.5e9, PAPER, "Hz", "vehicle OBU CPU f_m", lo=0, lo_open=True)
     cycles_per_bit: float = c(1000.0, PAPER, "cycles/bit", "c", lo=0, lo_open=True)
     kappa: float = c(1e-27, PAPER, "", "effective switched capacitance κ")
+    overflow: str = c("drop", PAPER_TEXT + " (eqs. 25–26: a node takes at most f Δt / c bits per slot 'due to the limited "
+                      "computing capacity … and limited queue size'; §V: 'task failures upon overflow')", "",
+                      "drop: a part arriving at a node whose queue already holds f Δt / c bits of the slot is dropped "
+                      "and its task fails (counted as finishing one slot after its deadline); queue: it waits in "
+                      "the FIFO (late, not failed)")
 
 
 @dataclass(frozen=True)
@@ -149,6 +164,10 @@ class FlightConfig:
     rotor_area_m2: float = c(0.503, ZENG, "m²", "rotor disc area A")
     weight_n: float = c(20.0, ZENG, "N", "UAV weight W = m g", lo=0, lo_open=True)
     descent_alpha: float = c(0.3, ASSUME, "", "descent energy recovery α", hi=1.0)
+    model: str = c("rotary-wing", ZENG + ", eq. (12): P(V) = P0 (1 + 3V²/U_tip²) + P_i (√(1 + V⁴/4v0⁴) − V²/2v0²)^½ "
+                   "+ ½ d0 ρ s A V³ — the model the paper cites for eq. (77777); see README, departures", "",
+                   "horizontal flight power: rotary-wing (Zeng et al.'s full model) | paper (eq. 77777 as written: "
+                   "P_hover / (1 + (v/v_ref)²) + c_d v³, which makes cruising at 15 m/s cost 52.5 W against 178.5 W hovering)")
     p_anc_w: float = c(10.0, ASSUME, "W", "ancillary power of onboard electronics")
 
     @property
@@ -182,10 +201,19 @@ class WeightsConfig:
 
 @dataclass(frozen=True)
 class SocpConfig:
-    # Tuned by random search (200 draws) then a grid (128) on synthetic traces of the trace
-    # generator (seeds 11-32, 50 and 100 vehicles; never the held-out seeds 1, 2), scored
-    # by R_t; checked on fresh seeds 41-52.  See benchmarks/trajectory.py.
+    # Tuned by random search (200 draws) then a grid (128) on generated traces (seeds 11-32, 50 and
+    # 100 vehicles; never the held-out seeds 1, 2), scored by R_t; re-tuned for 5, 10 and 20 UAVs
+    # (50/100/200 vehicles) after the rotary-wing flight model and cell sensing by
+    # `python benchmarks/tune_socp.py` (100 draws of β3, β_count, c_xy, c_up, M_linear on seeds 11, 12,
+    # checked on 41, 42): no draw beat these values on the fresh seeds (best draw 0.8096 vs 0.8145
+    # R_t per slot and vehicle), so they stay; benchmarks/results/tune_socp.json holds every draw.
     beta1: float = c(1.0, TUNED + ": scale of the objective (fixed)", "1/Mb²", "weight of the load-weighted coverage slack Σ r")
+    sensing: str = c("cell", ASSUME + ": the daemon sees every vehicle of the cell; local = the paper's s_r (Table I)", "",
+                     "cell: a UAV's problem holds every vehicle it could cover after its move (within l_max^h + "
+                     "z_max tan θ_max); local: the vehicles within the sensing range s_r (paper §III-A)")
+    beta_count: float = c(0.0, TUNED + " (benchmarks/tune_socp.py)", "1/vehicle",
+                          "weight of Σ s_j over every sensed vehicle, tasks or not: the count of covered vehicles "
+                          "that R_t rewards (paper §V-A), so that the SOCP trades height for disc area as R_t does")
     beta2: float = c(1.0, TUNED + ": R_t flat for β2 in [0.2, 4]", "1/m", "weight of the distance penalty Σ N")
     beta3: float = c(0.005, TUNED + ": grid 0.005-0.02, best R_t", "1/m", "weight of the altitude z")
     w_eng: float = c(1.0, TUNED + ": scale of J_eng (fixed; c_* tuned)", "", "energy cost weight")
@@ -206,14 +234,33 @@ class SocpConfig:
 
 @dataclass(frozen=True)
 class LpConfig:
-    iterations: int = c(2, PAPER_TEXT + " (LP → macro → LP)", "", "LP solves per slot (alternating with FIFO simulation)")
-    history_window: int = c(200, IMPL, "", "queue-delay samples kept per node and size bucket")
-    queue_term: str = c("paper", PAPER_TEXT + " (eq. global_opt, con_inf_time, con_uav_time: T ≥ … + Q̂ on every usable branch)", "",
-                        "paper: T_m ≥ (D/R + Dc/f) γ + Q̂ (Q̂ bounds T_m even when γ = 0); envelope: T_m ≥ (D/R + Dc/f + Q̂) γ, "
-                        "the convex envelope of 'Q̂ only if the branch is used'")
+    iterations: int = c(2, PAPER_TEXT + " (Algorithm 1: LP → macro → LP)", "", "LP solves per slot (LP(1), then LP(2) after the macro stage)", lo=1)
+    history_window: int = c(200, IMPL, "", "queue-delay samples kept per node and size bucket (Q̂ of paper / envelope)", lo=1)
+    queue_term: str = c("fifo", PAPER_TEXT + " (eqs. 21–22 FIFO queues; eq. queuing_est alternating optimisation, made exact)", "",
+                        "fifo: for a service order at every node the FIFO finish times are linear epigraph rows (finish ≥ arrival "
+                        "+ work, ≥ predecessor's finish + work); the order is re-derived from the solution until the LP's "
+                        "completion times equal the executed ones; paper: T_m ≥ (D/R + Dc/f) γ + Q̂ (eq. global_opt; Q̂ bounds "
+                        "T_m even when γ = 0); envelope: T_m ≥ (D/R + Dc/f + Q̂) γ")
+    fifo_iterations: int = c(1, IMPL + ": one round keeps the LP within 5 ms at 50 vehicles; a second round lowers the objective by ≈ 2 % at 2.3× the time (benchmarks/lp.py)", "",
+                             "queue_term = fifo: LP solves with re-derived service orders before the order is fixed by "
+                             "constraints (which makes the last solve exact by construction)", lo=1)
+    fifo_epsilon: float = c(1e-6, IMPL, "1/s", "queue_term = fifo: cost per second of every part's finish time, so that "
+                            "finish times sit at their lower bounds")
     capacity_factor: float = c(1.0, PAPER_TEXT + " (con_uav_cap, con_inf_cap: D_max = f Δt / c)", "",
-                               "multiplies the per-slot compute capacities of the LP; > 1 lets the LP queue work "
-                               "past the slot as the FIFO simulation does (see README, evaluation)")
+                               "multiplies the per-slot compute capacities of the LP; with compute.overflow = drop, bits "
+                               "beyond the capacity are dropped in execution", lo=0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    final: str = c("best", IMPL + ": Algorithm 1 takes LP(2)'s ratios (lp2); best keeps the candidate (LP(1) on the "
+                   "resources stage's allocation, LP(2) on it and on the macro-adjusted one) of lowest executed objective, "
+                   "so the macro stage can never make a slot worse than without it", "",
+                   "lp2 | best: which candidate of the slot is executed and published")
+    action_subsets: int = c(3, IMPL + ": a macro stage's accepted actions are a plan whose parts are LP candidates too "
+                            "(final = best): every proper subset of a plan of ≤ this many actions (2^n − 2 solves), "
+                            "the prefixes of a longer one; 0 = only the whole plan", "",
+                            "final = best: plans up to this length have all their subsets tried")
 
 
 @dataclass(frozen=True)
@@ -268,7 +315,8 @@ class LlmConfig:
     cache_dir: str = c("", IMPL + ": empty = $CACHE_DIRECTORY or ~/.cache/edgesched", "", "prefix KV-cache directory")
     n_threads: int = c(2, IMPL, "", "llama.cpp threads (pinned)")
     n_ctx: int = c(4096, IMPL, "", "context length")
-    token_budget: int = c(96, IMPL, "tokens", "max generated tokens per call")
+    token_budget: int = c(24, IMPL + ": issue 14 (≤ 24 sampled tokens; the grammar-forced ones are injected)", "tokens",
+                          "max SAMPLED output tokens per call (jump-forward tokens are not counted)")
     wall_budget_ms: float = c(600.0, IMPL, "ms", "wall-clock budget per call in serve")
     budget_safety: float = c(1.5, IMPL + ": per-token estimates drift with load and context length", "",
                              "serve: a suffix chunk or decode step starts only if its estimated time × this fits in the budget")
@@ -276,18 +324,28 @@ class LlmConfig:
                              "serve: when the wall budget ends before the model has written a complete action, apply the "
                              "heuristic's actions instead (counted in macro_llm.fallbacks)")
     surplus_slack_s: float = c(0.4, IMPL, "s", "surplus = finishes this much before the deadline with > 1 RB")
-    max_listed: int = c(6, IMPL, "", "failed / surplus tasks listed in the prompt, each")
+    max_listed: int = c(3, IMPL + ": keeps the dynamic part ≤ 64 tokens at any vehicle count", "",
+                        "failed / surplus tasks listed in the prompt, each")
     n_batch: int = c(512, IMPL, "tokens", "llama.cpp batch size (prefix evaluated in chunks of this)")
     eval_chunk: int = c(64, IMPL, "tokens", "dynamic suffix evaluated in chunks of this; serve checks its wall budget between chunks")
-    use_extra_bufts: bool = c(False, IMPL + ": llama.cpp's repacked/AMX weight buffers crash (SIGSEGV) on multi-token batches on this CPU",
+    use_extra_bufts: bool = c(True, IMPL + ": measured 2.5-3.5x faster prompt evaluation (benchmarks/llm_decision.py); "
+                              "needs llm.requantize on CPUs with AMX (llama.cpp's AMX path crashes on Q4_0/Q4_1 batches)",
                               "", "llama.cpp extra buffer types (weight repacking)")
-    max_actions: int = c(4, IMPL, "", "macro actions per reply (JSON Schema maxItems; more are rejected)")
-    rationale_max_chars: int = c(120, IMPL, "chars", "JSON Schema maxLength of the rationale")
-    narrow_grammar: bool = c(True, IMPL, "", "restrict the grammar's vehicle ids to the listed failed/surplus vehicles")
+    requantize: str = c("IQ4_NL", IMPL + ": IQ4_NL is repacked (AVX2 8x8 kernels) but not an AMX type; made once, "
+                        "kept in llm.cache_dir", "", "re-quantise the model to this llama.cpp type first ('' = use it as it is)")
+    max_actions: int = c(3, IMPL, "", "macro actions per reply (the grammar's bound; the checker rejects more)")
+    rationale_max_chars: int = c(16, IMPL + ": fits the sampled-token budget after two or three actions", "chars",
+                                 "longest rationale the grammar admits")
+    history_slots: int = c(3, IMPL + ": the paper's historical feedback, within the dynamic part's budget", "",
+                           "effects of the last k called slots' adjustments shown in the prompt (0 = none)")
     jump_forward: bool = c(True, IMPL + ": grammar-forced text (keys, punctuation, enum tails) is injected, not decoded", "",
                            "jump-forward decoding: forced tokens evaluated in one batch with each sampled token")
-    n_examples: int = c(3, IMPL, "", "few-shot examples written by make_examples")
-    example_seed: int = c(7, IMPL, "", "seed of the synthetic slots behind the few-shot examples")
+    n_examples: int = c(6, IMPL, "", "few-shot examples (``edgesched llm-examples``)")
+    example_seed: int = c(900, IMPL + ": a training seed (eval.seed_base and the bundled traces are never used)", "",
+                          "generator seed of the trace the few-shot examples are drawn from")
+    example_writer: str = c("pattern", IMPL + ": measured on training traces (docs/llm.md)", "",
+                            "who answers the example slots: pattern (one consistent rule, checked by the LP) | teacher (search)")
+    example_load_mb: float = c(50.0, IMPL + ": the regime where tasks fail", "Mb", "task load of that trace")
     profile_prefix_tokens: list = c([256, 512, 1024, 2048], IMPL, "tokens", "profile-llm: static prefix lengths")
     profile_dynamic_tokens: int = c(128, IMPL, "tokens", "profile-llm: dynamic suffix length")
     profile_repeats: int = c(3, IMPL, "", "profile-llm: repeats per prefix length (medians reported)")
@@ -357,6 +415,37 @@ class EvalConfig:
                         "slot shown in the allocation views")
     alloc_method: str = c("proposed", PAPER_TEXT, "", "method of the allocation views (falls back to the first LP method run)")
     alloc_max_vehicles: int = c(20, IMPL, "", "vehicles with a task shown in the allocation views")
+    max_retries: int = c(2, IMPL + ": a cell is deterministic, so a retry only repeats work after a crash", "",
+                         "a failed cell is run again up to this many times (--backend local and ray)", hashed=False)
+    worker_threads: int = c(1, IMPL + ": measured, 2 workers on 2 cores ran 1.9x slower with multi-threaded BLAS "
+                            "(benchmarks/eval_backends.py)", "",
+                            "OMP/OpenBLAS/MKL threads of each worker process (--jobs > 1, Ray), unless the "
+                            "environment sets them", lo=1, hashed=False)
+
+
+@dataclass(frozen=True)
+class RayConfig:
+    """``edgesched eval --backend ray`` (``edgesched/eval/backends.py``).  Execution only:
+    none of these is in ``config_hash`` (results do not depend on them)."""
+    num_cpus: int = c(0, IMPL + ": a 2-core machine runs 2 cells at once", "",
+                      "CPUs of the Ray instance started in-process when no --address is given (0 = every core)",
+                      hashed=False)
+    object_store_mb: int = c(128, IMPL + ": cells return ~100 kB; Ray's minimum is 75 MiB", "MiB",
+                             "object store of the in-process Ray instance", lo=75, hashed=False)
+    cpus_per_cell: float = c(1.0, IMPL + ": one pipeline per core (torch and the LP use one thread)", "",
+                             "Ray CPUs reserved by one cell task", lo=0, lo_open=True, hashed=False)
+
+
+@dataclass(frozen=True)
+class DistributedConfig:
+    """``--trajectory socp-distributed`` with one ``edgesched uav-agent`` per UAV
+    (``edgesched/trajectory/distributed.py``, ``edgesched/apps/uav_agent.py``)."""
+    uav_budget_ms: float = c(150.0, IMPL + ": one SOCP solve takes 2–10 ms here; 15× that covers a loaded machine",
+                             "ms", "the daemon waits this long for one agent's answer before it hovers that UAV",
+                             lo=0, lo_open=True)
+    slot_budget_ms: float = c(500.0, IMPL + ": half the 1 s slot, leaving the rest to links, resources and the LPs",
+                              "ms", "after this long in one slot every UAV still unanswered hovers", lo=0, lo_open=True)
+    keep_slots: int = c(8, IMPL, "slots", "slots of sensed data / moves an agent keeps while it waits", lo=1)
 
 
 @dataclass(frozen=True)
@@ -364,6 +453,10 @@ class BusConfig:
     prefix: str = c("edgesched", IMPL, "", "key-expression prefix")
     cell: str = c("cell0", IMPL, "", "cell name")
     slot_deadline_ms: float = c(800.0, IMPL, "ms", "run an incomplete slot this long after its first part")
+    publish_deadline_ms: float = c(1000.0, PAPER_TEXT + ": one decision per Δt = 1 s slot", "ms",
+                                   "a slot's assignments are due this long after its first part arrived (late ones are counted)")
+    macro_reserve_ms: float = c(150.0, IMPL + ": LP(2), the records and the publication after the macro stage", "ms",
+                                "the macro stage must answer this long before the publish deadline")
     listen: list = c(["tcp/127.0.0.1:7447"], IMPL + ": loopback only unless configured", "",
                      "serve/router listen endpoints when neither --listen nor --zenoh-config sets them")
     connect: list = c(["tcp/127.0.0.1:7447"], IMPL, "",
@@ -449,6 +542,47 @@ class SecurityConfig:
 
 
 @dataclass(frozen=True)
+class VizConfig:
+    """Foxglove scenes in results files and the live Foxglove view (``edgesched/viz``)."""
+    scene: bool = c(True, IMPL, "", "write the `scene` (foxglove.SceneUpdate) and `transforms` (foxglove.FrameTransforms) "
+                    "topics into results MCAPs (replay --out, serve --out, record); --no-scene turns it off")
+    live_host: str = c("127.0.0.1", IMPL + ": loopback only unless told", "", "host of the live Foxglove WebSocket server "
+                       "when --foxglove gives only a port")
+    live_queue_slots: int = c(8, IMPL, "slots", "live view: slots queued for the publisher thread; when full the oldest "
+                              "is dropped (counted), the slot loop never waits", lo=1)
+    live_client_backlog: int = c(256, IMPL, "messages", "live view: messages buffered per Foxglove client (SDK "
+                                 "message_backlog_size; the oldest is dropped when full)", lo=1)
+    live_nice: int = c(10, IMPL + ": the view is best effort; under CPU contention the slot loop comes first", "",
+                       "niceness added to the live view's worker process (builds and sends the scenes)", hi=19)
+    live_policy: str = c("idle", IMPL + ": an idle task gives way at once to any other (benchmarks/live_view.py, median "
+                         "of the per-slot differences: idle +0.1…0.6 ms a slot, batch +1.3…1.4 ms, 2 CPUs at load 4); "
+                         "on a saturated machine the view may then lag and drop slots — batch gives it a share", "",
+                         "Linux scheduling policy of the live view's worker: idle | batch | other")
+    live_wait_s: float = c(0.0, IMPL, "s", "replay --foxglove: wait up to this long for a client to subscribe to the "
+                           "scene before the first slot (--foxglove-wait)")
+    live_flush_s: float = c(2.0, IMPL, "s", "live view: at the end, wait up to this long for queued slots to be sent")
+    vehicle_size_m: list = c([4.8, 1.8, 1.5], TR36885 + " (Table A.1.2-1: vehicle 4.8 × 1.8 × 1.5 m)", "m",
+                             "vehicle box: length, width, height")
+    road_width_m: float = c(14.0, TR36885 + " (2 lanes per direction, 3.5 m each)", "m", "road width drawn")
+    uav_diameter_m: float = c(6.0, IMPL + ": visible at the 300 m scale (a real quadrotor is ~1 m)", "m",
+                              "UAV sphere diameter")
+    bs_mast_m: float = c(3.0, IMPL, "m", "BS mast diameter (its height is area.bs_height_m)")
+    link_width_m: list = c([0.3, 2.5], IMPL, "m", "link line width at grid share 0 and at share ≥ link_full_share")
+    link_full_share: float = c(0.1, IMPL + ": ~ one vehicle's fair share of 55 RBs × 5 UAV cells", "",
+                               "grid share drawn with the widest link line", lo=0, lo_open=True)
+    disc_alpha: float = c(0.18, IMPL, "", "opacity of the coverage discs", hi=1.0)
+    colour_served: str = c("#2ca02c", IMPL, "", "vehicle whose task finished by its deadline (outcome served)")
+    colour_late: str = c("#ff7f0e", IMPL, "", "vehicle whose task finished after its deadline (outcome late)")
+    colour_failed: str = c("#d62728", IMPL, "", "vehicle whose task was dropped / could not run (outcome failed)")
+    colour_idle: str = c("#9e9e9e", IMPL, "", "vehicle without a task this slot")
+    colour_v2i: str = c("#1f4e79", IMPL, "", "V2I link lines (vehicle → BS)")
+    colour_g2a: str = c("#b8860b", IMPL, "", "G2A link lines (vehicle → UAV)")
+    uav_colours: list = c(["#1f77b4", "#17becf", "#e377c2", "#9467bd", "#7f7f7f", "#393b79", "#ce6dbd", "#5254a3"],
+                          IMPL + ": no green / orange / red, the outcome colours", "",
+                          "UAV k (in id order) and its coverage disc: colour k mod len")
+
+
+@dataclass(frozen=True)
 class Config:
     area: AreaConfig = field(default_factory=AreaConfig)
     fleet: FleetConfig = field(default_factory=FleetConfig)
@@ -461,15 +595,19 @@ class Config:
     weights: WeightsConfig = field(default_factory=WeightsConfig)
     socp: SocpConfig = field(default_factory=SocpConfig)
     lp: LpConfig = field(default_factory=LpConfig)
+    pipeline: PipelineConfig = field(default_factory=PipelineConfig)
     resources: ResourceConfig = field(default_factory=ResourceConfig)
     llm: LlmConfig = field(default_factory=LlmConfig)
     madqn: MadqnConfig = field(default_factory=MadqnConfig)
     maddpg: MaddpgConfig = field(default_factory=MaddpgConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    ray: RayConfig = field(default_factory=RayConfig)
+    distributed: DistributedConfig = field(default_factory=DistributedConfig)
     bus: BusConfig = field(default_factory=BusConfig)
     io: IoConfig = field(default_factory=IoConfig)
     limits: LimitsConfig = field(default_factory=LimitsConfig)
     security: SecurityConfig = field(default_factory=SecurityConfig)
+    viz: VizConfig = field(default_factory=VizConfig)
 
 
 class ConfigError(ValueError):
@@ -586,6 +724,22 @@ def _range_errors(cfg: Config) -> list[str]:
     return bad
 
 
+def _viz_checks(v: VizConfig) -> list[tuple[bool, str]]:
+    import re
+
+    hexc = re.compile(r"^#[0-9a-fA-F]{6}$")
+    out = [(bool(hexc.match(getattr(v, k))), f"viz.{k} must be a colour #rrggbb, got {getattr(v, k)!r}")
+           for k in ("colour_served", "colour_late", "colour_failed", "colour_idle", "colour_v2i", "colour_g2a")]
+    out.append((bool(v.uav_colours) and all(isinstance(x, str) and hexc.match(x) for x in v.uav_colours),
+                "viz.uav_colours must be a non-empty list of colours #rrggbb"))
+    out.append((v.live_policy in ("idle", "batch", "other"), "viz.live_policy must be idle, batch or other"))
+    out.append((len(v.vehicle_size_m) == 3 and all(isinstance(x, float) and x > 0 for x in v.vehicle_size_m),
+                "viz.vehicle_size_m must be [length, width, height], each > 0"))
+    out.append((len(v.link_width_m) == 2 and all(isinstance(x, float) and x > 0 for x in v.link_width_m)
+                and v.link_width_m[0] <= v.link_width_m[1], "viz.link_width_m must be [min, max] with 0 < min <= max"))
+    return out
+
+
 def validate(cfg: Config) -> None:
     bad = _range_errors(cfg)
     if bad:
@@ -599,11 +753,18 @@ def validate(cfg: Config) -> None:
         (ch.n_rb >= 1, "channel: the band holds no resource block"),
         (cfg.fleet.n_vehicles >= 1 and cfg.fleet.n_uavs >= 0, "fleet sizes must be positive"),
         (cfg.lp.iterations >= 1, "lp.iterations must be >= 1"),
-        (cfg.lp.queue_term in ("paper", "envelope"), "lp.queue_term must be 'paper' or 'envelope'"),
+        (cfg.lp.queue_term in ("fifo", "paper", "envelope"), "lp.queue_term must be 'fifo', 'paper' or 'envelope'"),
+        (cfg.compute.overflow in ("drop", "queue"), "compute.overflow must be 'drop' or 'queue'"),
+        (cfg.pipeline.final in ("lp2", "best"), "pipeline.final must be 'lp2' or 'best'"),
+        (cfg.flight.model in ("rotary-wing", "paper"), "flight.model must be 'rotary-wing' or 'paper'"),
+        (cfg.socp.sensing in ("cell", "local"), "socp.sensing must be 'cell' or 'local'"),
+        (cfg.llm.example_writer in ("pattern", "teacher"), "llm.example_writer must be 'pattern' or 'teacher'"),
+        (cfg.llm.requantize in ("", "IQ4_NL", "Q4_0", "Q8_0"), "llm.requantize must be '', 'IQ4_NL', 'Q4_0' or 'Q8_0'"),
         (cfg.lp.capacity_factor > 0, "lp.capacity_factor must be > 0"),
         (cfg.mobility.speed_min_mps <= cfg.mobility.speed_max_mps, "mobility speed bounds reversed"),
         (cfg.tasks.deadline_s > 0, "tasks.deadline_s must be > 0"),
         (cfg.bus.clock in ("trace", "wall"), "bus.clock must be 'trace' or 'wall'"),
+        *_viz_checks(cfg.viz),
     ]
     for ok, msg in checks:
         if not ok:
@@ -620,7 +781,13 @@ def to_json(cfg: Config) -> str:
 
 
 def config_hash(cfg: Config) -> str:
-    return hashlib.sha256(to_json(cfg).encode()).hexdigest()[:16]
+    """Hash of every field except the execution knobs (``hashed=False``: CPUs, retries …)."""
+    d = to_dict(cfg)
+    for sec in dataclasses.fields(Config):
+        for f in dataclasses.fields(getattr(cfg, sec.name)):
+            if not f.metadata.get("hashed", True):
+                d[sec.name].pop(f.name, None)
+    return hashlib.sha256(json.dumps(d, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:16]
 
 
 def to_toml(cfg: Config) -> str:

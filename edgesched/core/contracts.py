@@ -76,9 +76,10 @@ class OffloadProblem:
 class OffloadPolicy(Protocol):
     name: str
 
-    def solve(self, prob: OffloadProblem, q_hat: np.ndarray) -> OffloadSolution:
+    def solve(self, prob: OffloadProblem, q_hat: np.ndarray, warm: OffloadSolution | None = None) -> OffloadSolution:
         """``q_hat`` (M, 2): estimated queue delay Q̂ at the node behind each link —
-        column V2I = the BS, column G2A = the vehicle's UAV (eq. queuing_est)."""
+        column V2I = the BS, column G2A = the vehicle's UAV (eq. queuing_est); ``warm``: the
+        slot's previous solution (the LP's fifo mode starts from its service order)."""
         ...
 
 
@@ -95,6 +96,7 @@ class MacroInput:
     rates: np.ndarray          # (M, 2) bit/s under ``alloc``
     lp: OffloadSolution        # first LP
     outcome: Outcome           # first LP executed (FIFO simulated): t_total, success …
+    deadline: float | None = None   # serve: monotonic time by which the stage must have answered
 
 
 @dataclass(frozen=True)
@@ -105,6 +107,17 @@ class MacroResult:
     rationale: str = ""
     info: dict[str, Any] = field(default_factory=dict)    # deterministic facts only (tokens, counts)
     timings_ms: dict[str, float] = field(default_factory=dict)  # wall-clock, kept out of assignments
+
+
+@dataclass(frozen=True)
+class MacroFeedback:
+    """What became of a slot's adjustment (the paper's "historical feedback"): given to a
+    macro stage that has an ``observe`` method, after the final ratios were chosen."""
+    slot: int
+    changed: bool       # the stage changed the allocation
+    kept: bool          # the final ratios are those of the adjusted allocation
+    gain: float         # objective without the macro stage − final objective
+    base: float         # objective without the macro stage
 
 
 class MacroPolicy(Protocol):

@@ -36,7 +36,7 @@ def heuristic_actions(inp: MacroInput, cfg: Config, facts: SlotFacts | None = No
     facts = facts or slot_facts(inp, cfg)
     max_actions = int(cfg.llm.max_actions)
     p_max = float(cfg.channel.p_max_dbm)
-    counts = inp.alloc.counts(len(inp.vehicle_ids)).copy()
+    counts = inp.alloc.counts().copy()
     donors = [(s, lf.link) for s in facts.surplus for lf in s.links]
     actions: list[dict[str, Any]] = []
     moved: list[str] = []
@@ -55,7 +55,7 @@ def heuristic_actions(inp: MacroInput, cfg: Config, facts: SlotFacts | None = No
             if give <= 0:
                 continue
             actions.append({"type": TRANSFER, "src_vehicle": s.vehicle, "src_link": LINK_NAMES[dl],
-                            "dst_vehicle": f.vehicle, "dst_link": LINK_NAMES[link], "n_rb": give})
+                            "dst_vehicle": f.vehicle, "dst_link": LINK_NAMES[link], "n_cells": give})
             counts[s.m, dl] -= give
             counts[f.m, link] += give
             need -= give
@@ -88,11 +88,11 @@ class HeuristicMacro:
         facts = slot_facts(inp, self.cfg)
         base = {"failed": facts.n_failed, "surplus": facts.n_surplus}
         if not facts.failed:
-            return MacroResult(alloc=inp.alloc, info={"called": False, **base},
+            return MacroResult(alloc=inp.alloc, info={"called": False, "decided_by": "none", **base},
                                timings_ms={"total": (time.perf_counter() - t0) * 1e3})
         actions, rationale = heuristic_actions(inp, self.cfg, facts)
         res = check(actions, inp, self.cfg)
-        info = {"called": True, **base, "actions_parsed": len(actions), "accepted": len(res.accepted),
+        info = {"called": True, "decided_by": "heuristic", **base, "actions_parsed": len(actions), "accepted": len(res.accepted),
                 "rejected": len(res.rejected), "by_reason": res.by_reason}
         return MacroResult(alloc=res.alloc, actions=res.accepted, rejected=res.rejected, rationale=rationale,
                            info=info, timings_ms={"total": (time.perf_counter() - t0) * 1e3})

@@ -22,6 +22,7 @@ from edgesched.core.config import Config
 from edgesched.core.contracts import ResourceInput, StageError
 from edgesched.core.types import Allocation
 from edgesched.learning import checkpoint as ckpt
+from edgesched.offload.lp import LpOffload
 from edgesched.resources.ddpg import features as feat
 from edgesched.resources.ddpg.networks import ACTION_STREAM, Actor, FrozenActor
 from edgesched.resources.mapping import priority_allocation
@@ -80,7 +81,7 @@ def act(actor: torch.nn.Module, x: np.ndarray, eps: float) -> np.ndarray:
 
 def allocation(a: np.ndarray, inp: ResourceInput, quality_db: np.ndarray, cfg: Config) -> Allocation:
     """Actions (M, 2) = [P_norm, r_f] → RBs and powers (the mapping of §III-B-1)."""
-    return priority_allocation(a[:, 1], feat.power_dbm(a[:, 0], cfg), inp.size_mb, inp.links, cfg.channel.n_rb,
+    return priority_allocation(a[:, 1], feat.power_dbm(a[:, 0], cfg), inp.size_mb, inp.links, cfg.channel.rb_time_units,
                                feat.mapping_split(inp.size_mb, inp.links, quality_db, cfg))
 
 
@@ -99,10 +100,17 @@ class DdpgResources:
             self.info = {}
         self.actor = actor
         self._frozen = FrozenActor(actor)          # weights fixed: one batched matmul per layer
+        self.lp = LpOffload(cfg)                   # the probe's LP (features.probe)
+
+    def state(self, inp: ResourceInput) -> tuple[np.ndarray, np.ndarray, np.ndarray, feat.Probe]:
+        """(x, active, quality_db, probe): the MDP state of the slot."""
+        pr = feat.probe(inp.size_mb, inp.links, inp.uav_pos.shape[0], self.cfg, self.lp)
+        x, active, q_db = feat.observe(inp.size_mb, inp.links, inp.uav_pos.shape[0], self.cfg, pr)
+        return x, active, q_db, pr
 
     def decide(self, inp: ResourceInput) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(x, active, quality_db, a): the state and the greedy action μ(s)."""
-        x, active, q_db = feat.observe(inp.size_mb, inp.links, inp.uav_pos.shape[0], self.cfg)
+        x, active, q_db, _ = self.state(inp)
         return x, active, q_db, act(self._frozen, x, self.cfg.resources.action_eps)
 
     def allocate(self, inp: ResourceInput) -> Allocation:
