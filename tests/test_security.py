@@ -40,7 +40,7 @@ from edgesched.io.security import (
 )
 
 N = 8
-IDENTITIES = ("daemon", "router", "publisher", "recorder", "intruder")
+IDENTITIES = ("daemon", "router", "publisher", "recorder", "uav-agent", "intruder")
 CFG = Config()
 KEYS = Keys()
 
@@ -284,7 +284,7 @@ def _cli():
 
 # ------------------------------------------------------------------ the command and the listen rule
 @pytest.mark.parametrize("profile", ["dev", "tls", "mtls", "usrpwd"])
-@pytest.mark.parametrize("role", ["daemon", "router", "publisher", "recorder"])
+@pytest.mark.parametrize("role", ["daemon", "router", "publisher", "recorder", "uav-agent"])
 def test_zenoh_config_writes_a_loadable_profile(tmp_path, profile, role):
     d = tmp_path / "certs"
     make_certs(d, IDENTITIES, ["127.0.0.1"])
@@ -328,18 +328,20 @@ def test_zenoh_config_usage_errors(tmp_path):
 
 
 def test_access_control_rules_name_only_the_cell():
-    acl = acl_config(KEYS, "cert_common_names", "daemon", ["publisher"], ["recorder"])
+    acl = acl_config(KEYS, "cert_common_names", "daemon", ["publisher"], ["recorder"], ["uav-agent"])
     assert acl["default_permission"] == "deny"
     rules = {r["id"]: r for r in acl["rules"]}
     assert all(ke.startswith(KEYS.base + "/") for r in acl["rules"] for ke in r["key_exprs"])
     puts_in = {r["id"] for r in acl["rules"] if "put" in r["messages"] and r["flows"] == ["ingress"]}
     pol = {p["id"]: set(p["rules"]) for p in acl["policies"]}
     assert puts_in & pol["daemon"] == {"daemon-publishes"}
-    assert rules["daemon-publishes"]["key_exprs"] == [f"{KEYS.base}/assign/**", f"{KEYS.base}/metrics"]
+    assert rules["daemon-publishes"]["key_exprs"][:2] == [f"{KEYS.base}/assign/**", f"{KEYS.base}/metrics"]
     assert puts_in & pol["publishers"] == {"publishes-state"}
     assert rules["publishes-state"]["key_exprs"] == [f"{KEYS.base}/state/**"]
     assert not puts_in & pol["recorders"]
-    for who in ("publishers", "recorders"):
+    assert puts_in & pol["uav-agents"] == {"agent-plans"} and rules["agent-plans"]["key_exprs"] == [f"{KEYS.base}/plan/**"]
+    assert rules["daemon-publishes"]["key_exprs"][2:] == [f"{KEYS.base}/sense/**", f"{KEYS.base}/moved/**"]
+    for who in ("publishers", "recorders", "uav-agents"):
         assert not {"daemon-serves-status", "daemon-alive"} & pol[who]
 
 
@@ -364,3 +366,56 @@ def test_serve_refuses_a_plain_tcp_listener_beyond_loopback(tmp_path):
     for cmd in (["serve", "--listen", f"tcp/0.0.0.0:{port}"], ["router", "--listen", f"tcp/0.0.0.0:{port}"]):
         r = subprocess.run([*EXE, *cmd], capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
         assert r.returncode == 2 and "without TLS" in r.stderr and "--insecure" in r.stderr, r.stderr
+
+
+# ------------------------------------------------------------------ the distributed trajectory stage under mTLS
+def test_mtls_access_control_with_uav_agents(trace, certs, procs, tmp_path, held):
+    """`serve --trajectory socp-distributed` and five `uav-agent` processes, each on its own
+    profile: the commands equal the in-process socp stage; a forged agent answer (from a valid
+    certificate that is not a UAV agent) and a forged agent token never reach the daemon."""
+    import test_distributed as dist
+
+    n = 6
+    cell = Cell(tmp_path, "mtls", certs["good"], free_tcp_port())
+    notify = Notify()
+    serve = procs.start("serve", ["serve", "--trajectory", "socp-distributed", *dist.STAGES, *dist.sets(),
+                                  "--zenoh-config", str(cell.write("daemon")), "--max-slots", str(n),
+                                  "--out", str(tmp_path / "served.mcap"), "--summary-json", str(tmp_path / "serve.json"),
+                                  "--log-level", "warning"], notify)
+    ready(notify, procs, "serve")
+    agent_conf = cell.write("uav-agent")
+    for k in range(5):
+        na = Notify()
+        procs.start(f"agent{k}", ["uav-agent", "--id", str(k), "--zenoh-config", str(agent_conf), "--log-level",
+                                  "warning", *dist.sets()], na)
+        ready(na, procs, f"agent{k}")
+        na.close()
+    rec = cell.open(cell.write("recorder"))
+    held.append(rec)
+    t_end = time.monotonic() + 60
+    while sum(1 for r in rec.liveliness().get(KEYS.alive_uav_all, timeout=1.0) if r.ok is not None) != 5:
+        assert time.monotonic() < t_end, procs.log("serve")
+    forged = dumps({"slot": 0, "uav": 1, "params": "0" * 16, "x": 1.0, "y": 1.0, "z": 60.0, "covered": [],
+                    "fallback": False})
+    for who, role in (("intruder", "publisher"), ("publisher", "publisher"), ("recorder", "recorder")):
+        s = cell.open(cell.write(role, name=who))
+        held.append(s)
+        for slot in range(n):
+            s.put(KEYS.plan(1), forged.replace(b'"slot":0', b'"slot":%d' % slot),
+                  encoding=zenoh.Encoding.APPLICATION_JSON, congestion_control=zenoh.CongestionControl.BLOCK)
+        held.append(s.liveliness().declare_token(KEYS.alive_uav(9)))
+    time.sleep(1.0)
+    assert sum(1 for r in rec.liveliness().get(KEYS.alive_uav_all, timeout=1.0) if r.ok is not None) == 5
+    pb = procs.start("publish", ["replay", trace, "--publish", "--fast", "--slots", str(n), "--zenoh-config",
+                                 str(cell.write("publisher")), "-q"])
+    assert procs.wait("publish", pb) == 0, procs.log("publish")
+    assert procs.wait("serve", serve) == 0, procs.log("serve")
+    served = [json.loads(d) for top, _, d in dist.read_json_mcap(tmp_path / "served.mcap") if top == "assignments"]
+    ref = [json.loads(r) for r in dist.reference(trace, n)]
+    assert len(served) == len(ref) == n
+    for a, b in zip(served, ref):
+        assert a.pop("stages")["trajectory"] == "socp-distributed" and b.pop("stages")["trajectory"] == "socp"
+        assert dumps(a) == dumps(b)
+    d = json.loads((tmp_path / "serve.json").read_text())["distributed"]
+    assert d["answers"] == 5 * n and d["invalid_answers"] == 0 and d["daemon_fallbacks"] == 0
+    notify.close()

@@ -15,8 +15,8 @@ from edgesched.cli.common import cli_errors, config_options, load_config
 @click.option("--profile", type=click.Choice(["dev", "tls", "mtls", "usrpwd"]), required=True,
               help="dev: TCP on loopback; tls: TLS (server certificate); mtls: mutual TLS + access control by "
                    "certificate name; usrpwd: user/password + access control by user name.")
-@click.option("--role", type=click.Choice(["daemon", "router", "publisher", "recorder"]), default="daemon",
-              show_default=True, help="Who uses the file: serve, router, replay --publish / a gateway, record.")
+@click.option("--role", type=click.Choice(["daemon", "router", "publisher", "recorder", "uav-agent"]), default="daemon",
+              show_default=True, help="Who uses the file: serve, router, replay --publish / a gateway, record, uav-agent.")
 @click.option("--mode", "mode", type=click.Choice(["peer", "client"]), default=None,
               help="The daemon's Zenoh mode: peer (listens, enforces the access control; default) or client of a "
                    "router (the router's file enforces it).")
@@ -64,7 +64,8 @@ def zenoh_config_cmd(config_path: str | None, overrides: tuple[str, ...], profil
         if not certs:
             raise click.UsageError("--make-certs needs --certs DIR")
         s = cfg.security
-        names = [s.daemon_identity, s.router_identity, *s.publisher_identities, *s.recorder_identities]
+        names = [s.daemon_identity, s.router_identity, *s.publisher_identities, *s.recorder_identities,
+                 *s.uav_agent_identities]
         if name:
             names.append(name)
         made = make(certs, dict.fromkeys(names), s.cert_hosts, s.cert_days)

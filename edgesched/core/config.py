@@ -536,6 +536,7 @@ class SecurityConfig:
     router_identity: str = c("router", IMPL, "", "certificate name of an `edgesched router`")
     publisher_identities: list = c(["publisher"], IMPL, "", "state publishers (replay --publish, gateways): put on state/**")
     recorder_identities: list = c(["recorder"], IMPL, "", "recorders: subscribe only")
+    uav_agent_identities: list = c(["uav-agent"], IMPL, "", "UAV agents (edgesched uav-agent): put on plan/**")
     cert_hosts: list = c(["localhost", "127.0.0.1"], IMPL + ": loopback", "",
                          "DNS names / IP addresses in the certificates `zenoh-config --make-certs` writes")
     cert_days: int = c(365, IMPL, "days", "validity of the certificates `zenoh-config --make-certs` writes", lo=1)

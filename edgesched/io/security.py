@@ -21,13 +21,16 @@ profile    what it sets
 
 Roles: ``daemon`` (``edgesched serve``: an embedded peer that listens, or ``--mode client``
 behind a router), ``router`` (``edgesched router``), ``publisher`` (``replay --publish``, a
-vehicle/UAV gateway), ``recorder`` (``edgesched record``).  The listening party (the daemon
+vehicle/UAV gateway), ``recorder`` (``edgesched record``), ``uav-agent`` (``edgesched
+uav-agent``, the distributed trajectory stage).  The listening party (the daemon
 peer, or the router) enforces the access control (:func:`acl_config`, Zenoh's
 ``access_control`` rules, subjects and policies, default deny):
 
 * only the daemon identity may put on ``assign/**`` and ``metrics``, declare the ``status``
   queryable (and reply on it) and hold the ``alive/daemon`` token;
 * only publisher identities may put on ``state/**``;
+* only the daemon may put on ``sense/**`` and ``moved/**``, only UAV-agent identities on
+  ``plan/**`` (and hold ``alive/uav/*``);
 * recorders may only subscribe (and query ``status`` / liveliness, and hold ``alive/record``);
 * anything else, from anyone else, is dropped by the listener and never reaches a subscriber.
 
@@ -50,7 +53,7 @@ from edgesched.core.config import BusConfig, Config
 from edgesched.io.bus import BusError, Keys
 
 PROFILES: tuple[str, ...] = ("dev", "tls", "mtls", "usrpwd")
-ROLES: tuple[str, ...] = ("daemon", "router", "publisher", "recorder")
+ROLES: tuple[str, ...] = ("daemon", "router", "publisher", "recorder", "uav-agent")
 SECURE_PROTOCOLS: tuple[str, ...] = ("tls", "quic")
 LOCAL_PROTOCOLS: tuple[str, ...] = ("unixsock-stream", "unixpipe", "vsock")
 
@@ -115,7 +118,7 @@ def _ke(keys: Keys, *tails: str) -> list[str]:
 
 
 def acl_config(keys: Keys, subject_kind: str, daemon: str, publishers: Iterable[str],
-               recorders: Iterable[str]) -> dict[str, Any]:
+               recorders: Iterable[str], agents: Iterable[str] = ()) -> dict[str, Any]:
     """Zenoh ``access_control`` for the listener of a cell (default deny).
 
     ``subject_kind``: ``cert_common_names`` (mTLS) or ``usernames`` (usrpwd).  Ingress rules
@@ -123,18 +126,23 @@ def acl_config(keys: Keys, subject_kind: str, daemon: str, publishers: Iterable[
     to it (the listener's own local operations are not filtered)."""
     if subject_kind not in ("cert_common_names", "usernames"):
         raise ValueError(subject_kind)
-    publishers, recorders = list(publishers), list(recorders)
+    publishers, recorders, agents = list(publishers), list(recorders), list(agents)
     rule = lambda rid, msgs, flow, kes: {"id": rid, "messages": list(msgs), "flows": [flow], "permission": "allow",  # noqa: E731
                                          "key_exprs": kes}
     everything = [keys.everything]
     rules = [
         # what the daemon may send (when it is a client of a router: the router checks it)
-        rule("daemon-publishes", ["put"], "ingress", _ke(keys, "assign/**", "metrics")),
+        rule("daemon-publishes", ["put"], "ingress", _ke(keys, "assign/**", "metrics", "sense/**", "moved/**")),
         rule("daemon-serves-status", ["declare_queryable", "reply"], "ingress", [keys.status]),
         rule("daemon-alive", ["liveliness_token"], "ingress", [keys.alive]),
-        rule("daemon-subscribes", ["declare_subscriber"], "ingress", _ke(keys, "state/**")),
-        rule("state-to-daemon", ["put"], "egress", _ke(keys, "state/**")),
+        rule("daemon-subscribes", ["declare_subscriber"], "ingress", _ke(keys, "state/**", "plan/**")),
+        rule("state-to-daemon", ["put"], "egress", _ke(keys, "state/**", "plan/**")),
         rule("queries-to-daemon", ["query"], "egress", [keys.status]),
+        # UAV agents (the distributed trajectory stage)
+        rule("agent-plans", ["put"], "ingress", _ke(keys, "plan/**")),
+        rule("agent-subscribes", ["declare_subscriber"], "ingress", _ke(keys, "sense/**", "moved/**")),
+        rule("sensing-to", ["put"], "egress", _ke(keys, "sense/**", "moved/**")),
+        rule("agent-alive", ["liveliness_token"], "ingress", _ke(keys, "alive/uav/**")),
         # state publishers
         rule("publishes-state", ["put"], "ingress", _ke(keys, "state/**")),
         rule("subscribes-outputs", ["declare_subscriber"], "ingress", _ke(keys, "assign/**", "metrics")),
@@ -158,6 +166,11 @@ def acl_config(keys: Keys, subject_kind: str, daemon: str, publishers: Iterable[
         subjects.append({"id": "publishers", subject_kind: publishers})
         policies.append({"id": "publishers", "subjects": ["publishers"],
                          "rules": ["publishes-state", "subscribes-outputs", "outputs-to", "declarations-to",
+                                   "queries", "replies-to"]})
+    if agents:
+        subjects.append({"id": "uav-agents", subject_kind: agents})
+        policies.append({"id": "uav-agents", "subjects": ["uav-agents"],
+                         "rules": ["agent-plans", "agent-subscribes", "sensing-to", "agent-alive", "declarations-to",
                                    "queries", "replies-to"]})
     if recorders:
         subjects.append({"id": "recorders", subject_kind: recorders})
@@ -258,7 +271,8 @@ def identity_of(role: str, cfg: Config, name: str | None = None) -> str:
     s = cfg.security
     return {"daemon": s.daemon_identity, "router": s.router_identity,
             "publisher": (s.publisher_identities or ["publisher"])[0],
-            "recorder": (s.recorder_identities or ["recorder"])[0]}[role]
+            "recorder": (s.recorder_identities or ["recorder"])[0],
+            "uav-agent": (s.uav_agent_identities or ["uav-agent"])[0]}[role]
 
 
 def profile_config(profile: str, role: str, cfg: Config, *, mode: str | None = None, name: str | None = None,
@@ -331,7 +345,8 @@ def profile_config(profile: str, role: str, cfg: Config, *, mode: str | None = N
             raise BusError(f"access control needs identities: profile mtls or usrpwd, not {profile}")
         s = cfg.security
         conf["access_control"] = acl_config(keys, "cert_common_names" if profile == "mtls" else "usernames",
-                                            s.daemon_identity, s.publisher_identities, s.recorder_identities)
+                                            s.daemon_identity, s.publisher_identities, s.recorder_identities,
+                                            s.uav_agent_identities)
     return conf
 
 
