@@ -121,6 +121,10 @@ def run_one(trace: str, slots: int | None, stages: dict[str, str], mode: str, st
                 "success_rate": served.get("success_rate"), "objective": served.get("objective"),
                 "macro_calls": served.get("macro_calls"), "macro_kept": served.get("macro_kept"),
                 "checker": served.get("checker"), "llm_stops": llm.get("stops"),
+                "llm_calls": llm.get("calls", 0), "llm_decided": llm.get("decided", 0),
+                "llm_decided_share": (llm.get("decided", 0) / llm["calls"]) if llm.get("calls") else None,
+                "macro_decided_by": llm.get("decided_by"), "llm_fallback_reasons": llm.get("fallback_reasons"),
+                "late_slots": (served.get("status") or {}).get("late_slots"),
                 "exit_code": serve.returncode}
     finally:
         for p in reversed(procs):
@@ -174,6 +178,10 @@ def main() -> int:
               f"{(r.get('checker') or {}).get('accepted', 0):>4}/{(r.get('checker') or {}).get('rejected', 0):<3}")
         if r.get("llm_stops"):
             print(f"{'':<28} LLM stops: {r['llm_stops']}")
+        if r.get("llm_calls"):
+            print(f"{'':<28} LLM decided {r['llm_decided']}/{r['llm_calls']} ({100 * r['llm_decided_share']:.1f} %) within the "
+                  f"budget; decided by {r['macro_decided_by']}; fallbacks {r['llm_fallback_reasons'] or 'none'}; "
+                  f"late slots (published after the deadline) {r['late_slots']}")
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps({"trace": args.trace, "slots": args.slots, "mode": args.mode,
                                            "python": platform.python_version(), "cpus": os.cpu_count(),

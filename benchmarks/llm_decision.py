@@ -10,7 +10,8 @@ failing slots, and the speed of llama.cpp against this CPU's FLOP bound.
    ``serve``; the decisions' latencies are the headline figures (p50, p99).
 2. **Variants on the same inputs** — the macro-stage inputs of those slots (recorded in a
    replay without adjustment) are decided by each variant (``[llm]`` overrides; the
-   default first), round-robin slot by slot so that load changes hit all alike.
+   default first), each variant in its own process, one after the other (contexts in one
+   process share llama.cpp's OpenMP pool and slowed each other 2-3x).
 3. **FLOP bound** — the measured float32 GEMM peak here (torch, the engine's thread
    count) over 2 × parameters per token gives the tokens/s a compute-bound evaluation
    could reach; measured prompt-evaluation and decoding speeds are stated as ratios of it.
@@ -24,8 +25,11 @@ import argparse
 import dataclasses
 import json
 import os
+import pickle
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -96,19 +100,27 @@ def decision_ms(t: dict[str, float]) -> float:
     return float(t.get("total", t.get("restore", 0) + t.get("prompt_eval", 0) + t.get("decode", 0)))
 
 
-def gemm_peak_gflops(threads: int, n: int = 1024, reps: int = 8) -> float:
-    import torch
+_GEMM_CODE = """
+import sys, time, torch
+threads, n, reps = (int(x) for x in sys.argv[1:4])
+torch.set_num_threads(threads)
+a, b = torch.randn(n, n), torch.randn(n, n)
+for _ in range(2):
+    a @ b
+ts = []
+for _ in range(reps):
+    t0 = time.perf_counter(); a @ b; ts.append(time.perf_counter() - t0)
+print(2 * n ** 3 / min(ts) / 1e9)
+"""
 
-    torch.set_num_threads(threads)
-    a, b = torch.randn(n, n), torch.randn(n, n)
-    for _ in range(2):
-        a @ b
-    ts = []
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        a @ b
-        ts.append(time.perf_counter() - t0)
-    return 2 * n ** 3 / min(ts) / 1e9
+
+def gemm_peak_gflops(threads: int, n: int = 1024, reps: int = 8) -> float:
+    """Peak of a float32 GEMM (torch) with ``threads`` threads, measured in a separate process:
+    torch's OpenMP pool, once set to 2 threads here, spins beside llama.cpp's threads and made
+    every decode step 3x slower in this process (measured: 46 vs 16 ms per step)."""
+    out = subprocess.run([sys.executable, "-c", _GEMM_CODE, str(threads), str(n), str(reps)],
+                         check=True, capture_output=True, text=True).stdout
+    return float(out.strip().splitlines()[-1])
 
 
 def model_params(cfg: Config) -> tuple[int, str]:
@@ -147,7 +159,30 @@ def row(name: str, calls: list[dict[str, Any]], bound_tok_s: float) -> dict[str,
     return r
 
 
+def variant_worker(over_json: str, inputs_path: str, out_path: str) -> int:
+    """Run one variant's LLM stage on the recorded macro inputs (in its own process)."""
+    cfg = load(None)
+    over = json.loads(over_json)
+    v = dataclasses.replace(cfg, llm=dataclasses.replace(cfg.llm, **over))
+    inputs = pickle.loads(Path(inputs_path).read_bytes())
+    m = LlmMacro(v, mode="replay")
+    if not m.ensure_ready():
+        raise SystemExit(f"model not ready for {over}: {m.fallback_reason}")
+    m.adjust(inputs[0])                              # warm-up call, not counted
+    calls = []
+    for inp in inputs:
+        m.history.clear()                            # the same prompt for every variant
+        r = m.adjust(inp)
+        if "stop" in r.info:
+            calls.append({"slot": int(inp.slot), "timings_ms": dict(r.timings_ms), "info": dict(r.info)})
+    m.close()
+    Path(out_path).write_text(json.dumps(calls, default=float))
+    return 0
+
+
 def main() -> int:
+    if len(sys.argv) == 5 and sys.argv[1] == "--variant-worker":
+        return variant_worker(*sys.argv[2:5])
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trace", default="traces/dense.mcap")
     ap.add_argument("--slots", type=int, default=None)
@@ -183,25 +218,19 @@ def main() -> int:
     run_replay(args.trace, cfg, rchoice, seed=args.seed, slots=args.slots,
                pipeline=Pipeline(cfg, rchoice, seed=args.seed, built={"macro": rec}))
     variants = [parse_variant(v) for v in args.variants.split("|")]
-    macros = []
-    for over in variants:
-        v = dataclasses.replace(cfg, llm=dataclasses.replace(cfg.llm, **over))
-        m = LlmMacro(v, mode="replay")
-        if not m.ensure_ready():
-            raise SystemExit(f"model not ready for {over}: {m.fallback_reason}")
-        m.adjust(rec.inputs[0])                      # warm-up call, not counted
-        macros.append(m)
-    calls: list[list[dict[str, Any]]] = [[] for _ in variants]
-    for inp in rec.inputs:
-        for i, m in enumerate(macros):
-            m.history.clear()                        # the same prompt for every variant
-            r = m.adjust(inp)
-            if "stop" in r.info:
-                calls[i].append({"slot": int(inp.slot), "timings_ms": dict(r.timings_ms), "info": dict(r.info)})
-        print(f"slot {inp.slot}: " + "  ".join(f"{decision_ms(c[-1]['timings_ms']):.0f}" if c else "-" for c in calls) + " ms",
-              file=sys.stderr)
-    for m in macros:
-        m.close()
+    calls: list[list[dict[str, Any]]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        inputs = Path(tmp) / "inputs.pkl"
+        inputs.write_bytes(pickle.dumps(rec.inputs))
+        for i, over in enumerate(variants):
+            # one process per variant: llama.cpp contexts of one process share its OpenMP pool,
+            # and three of them round-robin made every decode step 2-3x slower (measured)
+            out_file = Path(tmp) / f"calls-{i}.json"
+            subprocess.run([sys.executable, __file__, "--variant-worker", json.dumps(over), str(inputs), str(out_file)],
+                           check=True)
+            calls.append(json.loads(out_file.read_text()))
+            print(f"variant {over or 'defaults'}: {len(calls[-1])} decisions, p50 "
+                  f"{_med([decision_ms(c['timings_ms']) for c in calls[-1]]):.0f} ms", file=sys.stderr)
     for over, cs in zip(variants, calls):
         rows.append(row(",".join(f"{k}={json.dumps(v)}" for k, v in over.items()) or "defaults (same inputs)", cs, bound))
     load1 = os.getloadavg()

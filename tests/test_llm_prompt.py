@@ -32,9 +32,9 @@ def test_system_prompt_carries_the_configured_grid_power_and_action_forms():
     ps = PromptSet.load(CFG)
     assert f"{CFG.channel.n_rb} resource blocks" in ps.system and str(CFG.channel.p_max_dbm)[:2] in ps.system
     assert '["s1v>f1g",3]' in ps.system and "$" not in ps.system
-    other = from_dict({"channel": {"p_max_dbm": 20.0}, "llm": {"max_actions": 2}})
+    other = from_dict({"channel": {"p_max_dbm": 20.0}, "llm": {"max_actions": 3}})
     s = PromptSet.load(other).system
-    assert '["f1g",20]' in s and "at most 2 actions" in s
+    assert '["f1g",20]' in s and "at most 3 actions" in s
 
 
 def test_examples_come_from_a_training_trace_and_use_the_rows_of_their_data():

@@ -315,7 +315,8 @@ class LlmConfig:
     cache_dir: str = c("", IMPL + ": empty = $CACHE_DIRECTORY or ~/.cache/edgesched", "", "prefix KV-cache directory")
     n_threads: int = c(2, IMPL, "", "llama.cpp threads (pinned)")
     n_ctx: int = c(4096, IMPL, "", "context length")
-    token_budget: int = c(24, IMPL + ": issue 14 (≤ 24 sampled tokens; the grammar-forced ones are injected)", "tokens",
+    token_budget: int = c(16, IMPL + ": issue 14 asks ≤ 24; 16 fits two actions and a short reason, measured p50 "
+                          "decision 616 → ≈480 ms on dense (benchmarks/llm_decision.py)", "tokens",
                           "max SAMPLED output tokens per call (jump-forward tokens are not counted)")
     wall_budget_ms: float = c(600.0, IMPL, "ms", "wall-clock budget per call in serve")
     budget_safety: float = c(1.5, IMPL + ": per-token estimates drift with load and context length", "",
@@ -324,16 +325,18 @@ class LlmConfig:
                              "serve: when the wall budget ends before the model has written a complete action, apply the "
                              "heuristic's actions instead (counted in macro_llm.fallbacks)")
     surplus_slack_s: float = c(0.4, IMPL, "s", "surplus = finishes this much before the deadline with > 1 RB")
-    max_listed: int = c(3, IMPL + ": keeps the dynamic part ≤ 64 tokens at any vehicle count", "",
+    max_listed: int = c(2, IMPL + ": as many rows as actions (llm.max_actions); keeps the dynamic part ≈ 40–50 tokens at any "
+                        "vehicle count (3 rows: 59–68, +60 ms prompt evaluation; benchmarks/llm_decision.py)", "",
                         "failed / surplus tasks listed in the prompt, each")
     n_batch: int = c(512, IMPL, "tokens", "llama.cpp batch size (prefix evaluated in chunks of this)")
-    eval_chunk: int = c(64, IMPL, "tokens", "dynamic suffix evaluated in chunks of this; serve checks its wall budget between chunks")
+    eval_chunk: int = c(96, IMPL + ": one chunk for a typical dynamic part (53–67 tokens); a second tiny chunk costs a decode step", "tokens", "dynamic suffix evaluated in chunks of this; serve checks its wall budget between chunks")
     use_extra_bufts: bool = c(True, IMPL + ": measured 2.5-3.5x faster prompt evaluation (benchmarks/llm_decision.py); "
                               "needs llm.requantize on CPUs with AMX (llama.cpp's AMX path crashes on Q4_0/Q4_1 batches)",
                               "", "llama.cpp extra buffer types (weight repacking)")
     requantize: str = c("IQ4_NL", IMPL + ": IQ4_NL is repacked (AVX2 8x8 kernels) but not an AMX type; made once, "
                         "kept in llm.cache_dir", "", "re-quantise the model to this llama.cpp type first ('' = use it as it is)")
-    max_actions: int = c(3, IMPL, "", "macro actions per reply (the grammar's bound; the checker rejects more)")
+    max_actions: int = c(2, IMPL + ": the third action cost ≈ 8 sampled tokens (≈ 130 ms) and is rarely kept; "
+                         "benchmarks/llm_decision.py", "", "macro actions per reply (the grammar's bound; the checker rejects more)")
     rationale_max_chars: int = c(16, IMPL + ": fits the sampled-token budget after two or three actions", "chars",
                                  "longest rationale the grammar admits")
     history_slots: int = c(3, IMPL + ": the paper's historical feedback, within the dynamic part's budget", "",
