@@ -79,7 +79,7 @@ def assignments(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: 
 
 def metrics(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Links, out: Outcome, final_label: str,
             objective_without_macro: float, macro: MacroResult, e_flight: float, timings: dict[str, Any],
-            cfg: Config) -> dict[str, Any]:
+            cfg: Config, alloc: Any = None, solution: Any = None) -> dict[str, Any]:
     """The slot's ``edgesched.Metrics`` message (timings included)."""
     act = out.active
     n_act = int(act.sum())
@@ -114,7 +114,28 @@ def metrics(inp: SlotInput, traj: TrajectoryResult, pos: np.ndarray, links: Link
         "checker": {"accepted": len(macro.actions), "rejected": len(macro.rejected),
                     "by_reason": _count_reasons(macro.rejected)},
         "latency_ms": lat,
+        **_grid_and_lp(alloc, solution, macro),
     }
+
+
+def _grid_and_lp(alloc: Any, solution: Any, macro: MacroResult) -> dict[str, Any]:
+    """What the final allocation does with the grid, and the LP's own prediction of the
+    objective (to compare with the executed one): ``links_held`` (links with ≥ 1 cell),
+    ``links_min_alloc`` (links with exactly one cell, the grid's minimum), ``lp_objective_pred``
+    (the final LP's objective, eq. 26 with its queue model), ``accepted_by_kind``."""
+    out: dict[str, Any] = {}
+    if alloc is not None:
+        counts = alloc.counts()
+        out["links_held"] = int((counts > 0).sum())
+        out["links_min_alloc"] = int((counts == 1).sum())
+    if solution is not None and np.isfinite(getattr(solution, "objective", np.nan)):
+        out["lp_objective_pred"] = float(solution.objective)
+    kinds: dict[str, int] = {}
+    for a in macro.actions:
+        k = a.get("type", "?") if isinstance(a, dict) else type(a).__name__
+        kinds[k] = kinds.get(k, 0) + 1
+    out["accepted_by_kind"] = dict(sorted(kinds.items()))
+    return out
 
 
 def _delay_for_mean(out: Outcome, deadline_s: np.ndarray, cfg: Config) -> np.ndarray:

@@ -71,6 +71,27 @@ def test_assignment_records_are_consistent(tmp_path):
                 assert v["gamma_uav"] == 0.0 and not v["cells_g2a"]
 
 
+def test_grid_and_lp_summary_keys_agree_with_the_records(tmp_path):
+    """min_alloc_share from the assignments' cells; the LP predicts what FIFO execution gives;
+    accepted_by_kind counts the applied macro actions."""
+    cfg = Config()
+    choice = StageChoice(trajectory="hover", resources="uniform", macro="heuristic")
+    s = run_replay("traces/dense.mcap", cfg, choice, seed=0, slots=8, out=tmp_path / "a.mcap")
+    held = at_min = applied = 0
+    for payload in assignments(tmp_path / "a.mcap"):
+        rec = json.loads(payload)
+        for v in rec["vehicles"]:
+            for cells in (v["cells_v2i"], v["cells_g2a"]):
+                n = sum(units for _, units in cells)
+                held += n > 0
+                at_min += n == 1
+        applied += len(rec["macro"]["actions"])
+    assert held > 0 and s["min_alloc_share"] == pytest.approx(at_min / held)
+    assert sum(s["accepted_by_kind"].values()) == applied == s["checker"]["accepted"] > 0
+    err = s["lp_prediction_error"]
+    assert err["n"] == 8 and err["within_1pct"] == 1.0 and err["max"] < 0.01
+
+
 def test_success_falls_with_load(tmp_path):
     cfg = Config()
     rates = []

@@ -4,7 +4,8 @@ Keys (an interface other tools read): ``slots, vehicles`` (most in a slot), ``ve
 vehicles_mean, uavs, success_rate, mean_delay_s,
 mean_normalized_delay, energy_j: {flight, compute, comm}, objective, coverage_metric,
 latency_ms: {<stage>: {p50, p99}, slot: {p50, p99}}, input_errors`` plus
-``input_errors_by_kind, trajectory_fallbacks, checker, stages, seed, config_hash``.
+``input_errors_by_kind, trajectory_fallbacks, checker, stages, seed, config_hash``, and
+``min_alloc_share, accepted_by_kind, lp_prediction_error{p50, p99, max, within_1pct, n}``.
 
 Rates are over tasks (size > 0) of all slots; energy and objective are means per slot.
 """
@@ -108,8 +109,31 @@ class Summary:
             "input_errors": int(sum(self.errors.values())),
             "input_errors_by_kind": dict(sorted(self.errors.items())),
         }
+        out.update(_grid_and_lp_summary(ms))
         out.update(self.extra)
         return out
+
+
+def _grid_and_lp_summary(ms: list[dict[str, Any]]) -> dict[str, Any]:
+    """``min_alloc_share`` (links holding exactly one cell over links holding any),
+    ``accepted_by_kind`` (macro actions applied, by type), ``lp_prediction_error`` (per slot
+    |LP objective − executed objective| / executed: p50, p99, max, and the share of slots
+    within 1 %)."""
+    held = sum(m.get("links_held", 0) for m in ms)
+    kinds: Counter[str] = Counter()
+    for m in ms:
+        kinds.update(m.get("accepted_by_kind", {}))
+    errs = [abs(m["lp_objective_pred"] - m["objective"]) / max(abs(m["objective"]), 1e-9)
+            for m in ms if "lp_objective_pred" in m]
+    out: dict[str, Any] = {
+        "min_alloc_share": (sum(m.get("links_min_alloc", 0) for m in ms) / held) if held else 0.0,
+        "accepted_by_kind": dict(sorted(kinds.items())),
+    }
+    if errs:
+        a = np.asarray(errs)
+        out["lp_prediction_error"] = {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)),
+                                      "max": float(a.max()), "within_1pct": float((a <= 0.01).mean()), "n": int(a.size)}
+    return out
 
 
 def _tally(xs: Any) -> dict[str, int]:
