@@ -365,6 +365,25 @@ def test_profile_llm_command_writes_rows_with_the_interface_keys(tmp_path, llm_c
     assert bad.exit_code != 0 and "comma-separated" in bad.output
 
 
+def test_trimming_the_kv_cache_back_to_the_prefix_gives_the_replies_of_a_full_restore(macro):
+    """llm.prefix_reuse = trim removes the last call's cells after the prefix instead of
+    loading the saved state: the same replies, token for token, over a run of different slots."""
+    inputs = [failing_input(seed) for seed in (4, 5, 6, 4)]
+
+    def run(mode):
+        m = macro.engine.submit(lambda m: m).result()
+        m.p = dataclasses.replace(m.p, prefix_reuse=mode)
+        before = m.n_trims
+        outs = [(g.tokens, g.text) for g in (call(macro, inp) for inp in inputs)]
+        return outs, m.n_trims - before
+
+    trimmed, n_trim = run("trim")
+    restored, n_restore = run("restore")
+    run("trim")
+    assert n_trim >= len(inputs) - 1 and n_restore == 0
+    assert trimmed == restored and all(t for t, _ in trimmed)
+
+
 def test_decisions_do_not_depend_on_the_thread_count(macro, llm_cache_dir, monkeypatch):
     """Eval worker pools give each llama.cpp fewer threads (EDGESCHED_LLM_THREADS); the
     replies, token for token, are those of the configured thread count."""

@@ -341,6 +341,9 @@ class LlmConfig:
                                  "longest rationale the grammar admits")
     history_slots: int = c(3, IMPL + ": the paper's historical feedback, within the dynamic part's budget", "",
                            "effects of the last k called slots' adjustments shown in the prompt (0 = none)")
+    prefix_reuse: str = c("trim", IMPL + ": measured 15.9 → <0.1 ms per call (benchmarks/llm_decision.py)", "",
+                          "how each call gets back to the static prefix: trim = remove the last call's cells after the "
+                          "prefix from the KV cache; restore = load the saved prefix state (the first call always does)")
     jump_forward: bool = c(True, IMPL + ": grammar-forced text (keys, punctuation, enum tails) is injected, not decoded", "",
                            "jump-forward decoding: forced tokens evaluated in one batch with each sampled token")
     n_examples: int = c(6, IMPL, "", "few-shot examples (``edgesched llm-examples``)")
@@ -761,6 +764,7 @@ def validate(cfg: Config) -> None:
         (cfg.compute.overflow in ("drop", "queue"), "compute.overflow must be 'drop' or 'queue'"),
         (cfg.pipeline.final in ("lp2", "best"), "pipeline.final must be 'lp2' or 'best'"),
         (cfg.flight.model in ("rotary-wing", "paper"), "flight.model must be 'rotary-wing' or 'paper'"),
+        (cfg.llm.prefix_reuse in ("trim", "restore"), "llm.prefix_reuse must be 'trim' or 'restore'"),
         (cfg.socp.sensing in ("cell", "local"), "socp.sensing must be 'cell' or 'local'"),
         (cfg.llm.example_writer in ("pattern", "teacher"), "llm.example_writer must be 'pattern' or 'teacher'"),
         (cfg.llm.requantize in ("", "IQ4_NL", "Q4_0", "Q8_0"), "llm.requantize must be '', 'IQ4_NL', 'Q4_0' or 'Q8_0'"),

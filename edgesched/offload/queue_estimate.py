@@ -3,7 +3,8 @@
     Q̂^k_m = Q̄^k(D_m)        at iteration 0: the mean of the historical FIFO waits at node k
                              of tasks with load D_m (bucketed by size),
           = Q^k_{m, prev}    at iteration i > 0: the actual FIFO wait of the previous
-                             iteration's solution (0 where the task did not use node k).
+                             iteration's solution; where the task did not use node k, the
+                             node's backlog when the task would arrive there (not 0).
 
 Nodes are the BS and each UAV (by index).  History is a bounded window per (node, bucket),
 fed with the executed outcome of every slot, so the estimate adapts to the load.

@@ -76,6 +76,7 @@ class EngineParams:
     budget_safety: float = 1.5      # wall budget: estimated cost × this must fit (not part of the cache key)
     requantize: str = ""            # "" or a llama.cpp type name (IQ4_NL): re-quantised copy, made once in cache_dir
     cache_dir: str = ""
+    prefix_reuse: str = "trim"      # trim: drop the last call's suffix from the KV cache; restore: reload the saved state
 
     @classmethod
     def from_config(cls, cfg: Config, model_path: str | None = None, cache_dir: str | Path | None = None) -> "EngineParams":
@@ -83,7 +84,7 @@ class EngineParams:
         threads = int(os.environ.get(LLM_THREADS_ENV) or l.n_threads)
         return cls(resolve_model_path(cfg, model_path), int(l.n_ctx), threads, int(l.n_batch),
                    int(l.eval_chunk), bool(l.use_extra_bufts), float(l.budget_safety), str(l.requantize),
-                   str(cache_dir or kv.default_cache_dir(cfg.llm.cache_dir)))
+                   str(cache_dir or kv.default_cache_dir(cfg.llm.cache_dir)), str(l.prefix_reuse))
 
     def state_params(self) -> dict[str, Any]:
         """Everything besides the prompt that shapes the saved state (part of the cache key)."""
@@ -235,6 +236,8 @@ class _Llama:
         self.prefix_tokens: list[int] | None = None
         self._state_buf: Any = None
         self._state_len = 0
+        self._resident = False          # the KV cache holds exactly the prefix (+ a suffix to trim)
+        self.n_trims = 0                # calls that got back to the prefix by trimming the KV cache
         self.prefix_info: PrefixInfo | None = None
         self.model_key = kv.model_key(p.model_path)
         self.n_vocab = int(L.llama_vocab_n_tokens(self.vocab))
@@ -288,6 +291,7 @@ class _Llama:
 
     def clear(self) -> None:
         self.L.llama_memory_clear(self._memory(), True)
+        self._resident = False
 
     def eval(self, tokens: Sequence[int], chunk: int, deadline: float | None = None) -> bool:
         """Evaluate ``tokens`` in chunks; False if the deadline stopped it before a chunk."""
@@ -329,17 +333,30 @@ class _Llama:
         return bytes(buf[:got]) if got != n else bytes(buf)
 
     def set_prefix_state(self, tokens: list[int], state: bytes) -> None:
+        self._resident = False
         self.prefix_tokens = list(tokens)
         self._state_buf = (ctypes.c_uint8 * len(state)).from_buffer_copy(state)
         self._state_len = len(state)
 
     def restore(self) -> float:
+        """Bring the KV cache back to the static prefix; ms taken.  ``prefix_reuse = trim``:
+        when the prefix is still resident (the last call only appended to it), the cells after
+        it are removed (``llama_memory_seq_rm``), which leaves the prefix's cells and the next
+        free cell exactly as a full restore does; otherwise (first call, after ``clear``) the
+        saved state is loaded."""
         if self._state_buf is None:
             raise EngineError("no prefix state to restore")
         t0 = time.perf_counter()
+        n = len(self.prefix_tokens or [])
+        if self.p.prefix_reuse == "trim" and self._resident and n > 0:
+            if not self.L.llama_memory_seq_rm(self._memory(), -1, n, -1):
+                raise EngineError("llama_memory_seq_rm failed")
+            self.n_trims += 1
+            return (time.perf_counter() - t0) * 1e3
         got = self.L.llama_state_set_data(self.ctx, self._state_buf, self._state_len)
         if got != self._state_len:
             raise EngineError(f"llama_state_set_data read {got} of {self._state_len} bytes")
+        self._resident = True
         return (time.perf_counter() - t0) * 1e3
 
     # -------------------------------------------------------------- prefix
@@ -369,6 +386,7 @@ class _Llama:
         eval_ms = (time.perf_counter() - t0) * 1e3
         state = self.save_state()
         self.set_prefix_state(toks, state)
+        self._resident = True
         if path is not None:
             try:
                 kv.save(path, self.model_key, pkey, toks, state)
