@@ -2,9 +2,10 @@
 
 For each failed task (longest tail ξ first) it picks the link whose branch is late (or,
 when only the local part is late, the link with the best rate, so the LP can offload
-more), moves RBs to it from the surplus links (most spare time first, each keeping ≥ 1
-RB), and raises its power to P_max.  Its actions go through the same checker as the
-LLM's.  It is the baseline, the writer of the few-shot examples and the LLM's fallback.
+more), moves cells to it from the surplus links (most spare time first, each keeping ≥ 1
+cell), and raises its power to P_max.  Its actions go through the same checker as the
+LLM's.  It is the baseline and the LLM's fallback (the few-shot examples are written by
+``eval/examples.py``).
 """
 
 from __future__ import annotations

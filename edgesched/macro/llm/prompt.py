@@ -4,7 +4,7 @@ chat template.
 * ``prompts/system.md``  — P_sys, a ``string.Template`` filled from the config (P_min,
   P_max, N_RB, limits);
 * ``prompts/examples.md`` — P_eg, few-shot (data, answer) pairs written by
-  ``python -m edgesched.llm.make_examples``; each becomes a user/assistant chat turn;
+  ``edgesched llm-examples`` (``eval/examples.py``); each becomes a user/assistant chat turn;
 * ``prompts/data.md``    — the template of P_data, the failed and surplus tasks of a slot.
 
 The static part is the chat rendering of [system, (user, assistant)…]; the full prompt
