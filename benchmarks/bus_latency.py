@@ -29,41 +29,13 @@ import time
 import uuid
 from pathlib import Path
 
-import numpy as np
+from _procs import EXE, free_tcp_port, wait_ready  # noqa: E402 (benchmarks/ is on sys.path)
+from _procs import pct as _pct
 
 from edgesched.apps.playback import Playback, PlaybackOptions
 from edgesched.core.config import load, resolve_path
 from edgesched.io.bus import BusOptions
 from edgesched.io.trace import read_json_mcap
-
-EXE = str(Path(sys.executable).with_name("edgesched"))
-
-
-def free_tcp_port(host: str = "127.0.0.1") -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind((host, 0))
-        return int(s.getsockname()[1])
-
-
-def _wait_ready(sock: socket.socket, proc: subprocess.Popen, timeout: float) -> None:
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        if proc.poll() is not None:
-            raise RuntimeError(f"process exited with {proc.returncode}")
-        sock.settimeout(0.5)
-        try:
-            if b"READY=1" in sock.recv(65536):
-                return
-        except socket.timeout:
-            continue
-    raise RuntimeError("not ready in time")
-
-
-def _pct(xs: list[float]) -> dict[str, float]:
-    if not xs:
-        return {"p50": 0.0, "p99": 0.0, "mean": 0.0, "n": 0}
-    a = np.asarray(xs, float)
-    return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)), "mean": float(a.mean()), "n": int(a.size)}
 
 
 def run_one(trace: str, slots: int | None, stages: dict[str, str], mode: str, start_timeout: float,
@@ -88,7 +60,7 @@ def run_one(trace: str, slots: int | None, stages: dict[str, str], mode: str, st
     try:
         if mode == "router":
             r, rs = start(["router", "--listen", ep])
-            _wait_ready(rs, r, start_timeout)
+            wait_ready(rs, r, start_timeout)
             bus_serve = ["--mode", "client", "--connect", ep]
         else:
             bus_serve = ["--listen", ep]
@@ -97,7 +69,7 @@ def run_one(trace: str, slots: int | None, stages: dict[str, str], mode: str, st
                            "--macro", stages["macro"], *sets, *bus_serve, "--summary-json", str(tmp / "serve.json"),
                            "--quiet"])
         t0 = time.perf_counter()
-        _wait_ready(ss, serve, start_timeout)
+        wait_ready(ss, serve, start_timeout)
         ready_s = time.perf_counter() - t0
         out = tmp / "bus.mcap"
         pb = Playback(trace, cfg, BusOptions(mode="client", connect=(ep,)),

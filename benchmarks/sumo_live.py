@@ -24,46 +24,16 @@ import socket
 import subprocess
 import sys
 import tempfile
-import time
 import uuid
 from pathlib import Path
 
-import numpy as np
+from _procs import EXE, free_tcp_port, wait_ready  # noqa: E402 (benchmarks/ is on sys.path)
+from _procs import pct as _pct
 
 from edgesched.apps.simulate import SimulateOptions, run_simulate
 from edgesched.core.config import load
 from edgesched.io.bus import BusOptions
 from edgesched.io.trace import read_json_mcap
-
-EXE = str(Path(sys.executable).with_name("edgesched"))
-
-
-def free_tcp_port(host: str = "127.0.0.1") -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind((host, 0))
-        return int(s.getsockname()[1])
-
-
-def _wait_ready(sock: socket.socket, proc: subprocess.Popen, timeout: float) -> None:
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        if proc.poll() is not None:
-            raise RuntimeError(f"serve exited with {proc.returncode}")
-        sock.settimeout(0.5)
-        try:
-            if b"READY=1" in sock.recv(65536):
-                return
-        except socket.timeout:
-            continue
-    raise RuntimeError("serve not ready in time")
-
-
-def _pct(xs: list[float]) -> dict[str, float]:
-    if not xs:
-        return {"p50": 0.0, "p99": 0.0, "max": 0.0, "mean": 0.0, "n": 0}
-    a = np.asarray(xs, float)
-    return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)), "max": float(a.max()),
-            "mean": float(a.mean()), "n": int(a.size)}
 
 
 def run_one(args: argparse.Namespace, macro: str, load_mb: float) -> dict:
@@ -80,7 +50,7 @@ def run_one(args: argparse.Namespace, macro: str, load_mb: float) -> dict:
     serve = subprocess.Popen(cmd, env={**os.environ, "NOTIFY_SOCKET": addr}, stdin=subprocess.DEVNULL,
                              stdout=open(tmp / "serve.out", "w"), stderr=open(tmp / "serve.err", "w"))
     try:
-        _wait_ready(sock, serve, args.start_timeout)
+        wait_ready(sock, serve, args.start_timeout)
         opts = SimulateOptions(publish=True, fast=args.rate is None, rate=args.rate or 1.0, slots=args.slots,
                                start_s=args.start, load_mb=load_mb, seed=0, uavs=args.uavs,
                                timeout_s=args.slot_timeout, out=str(tmp / "live.mcap"))

@@ -341,7 +341,8 @@ class LlmConfig:
                                  "longest rationale the grammar admits")
     history_slots: int = c(3, IMPL + ": the paper's historical feedback, within the dynamic part's budget", "",
                            "effects of the last k called slots' adjustments shown in the prompt (0 = none)")
-    prefix_reuse: str = c("trim", IMPL + ": measured 15.9 → <0.1 ms per call (benchmarks/llm_decision.py)", "",
+    prefix_reuse: str = c("restore", IMPL + ": measured on dense (benchmarks/llm_decision.py, 300 calls): trim saves the "
+                          "14 ms restore but its later prompt evaluation and decoding are ≈ 12 % slower (p50 411 vs 376 ms)", "",
                           "how each call gets back to the static prefix: trim = remove the last call's cells after the "
                           "prefix from the KV cache; restore = load the saved prefix state (the first call always does)")
     jump_forward: bool = c(True, IMPL + ": grammar-forced text (keys, punctuation, enum tails) is injected, not decoded", "",

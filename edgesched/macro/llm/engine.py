@@ -76,7 +76,7 @@ class EngineParams:
     budget_safety: float = 1.5      # wall budget: estimated cost × this must fit (not part of the cache key)
     requantize: str = ""            # "" or a llama.cpp type name (IQ4_NL): re-quantised copy, made once in cache_dir
     cache_dir: str = ""
-    prefix_reuse: str = "trim"      # trim: drop the last call's suffix from the KV cache; restore: reload the saved state
+    prefix_reuse: str = "restore"   # restore: reload the saved state; trim: drop the last call's suffix from the KV cache
 
     @classmethod
     def from_config(cls, cfg: Config, model_path: str | None = None, cache_dir: str | Path | None = None) -> "EngineParams":
