@@ -44,3 +44,17 @@ class Learner(Protocol):
     def describe(self) -> dict[str, Any]: ...
 
     def save(self, path: Any, info: dict[str, Any]) -> str: ...
+
+
+class AlgoLearnerMixin:
+    """``modules()`` and ``stats()`` of a learner whose actor-critic algorithm is ``self.algo``
+    (with ``modules()``, ``last_losses`` = (critic, actor), ``updates`` and ``buffer``)."""
+
+    algo: Any
+
+    def modules(self) -> dict[str, Any]:
+        return self.algo.modules()
+
+    def stats(self) -> dict[str, Any]:
+        lc, la = self.algo.last_losses
+        return {"updates": self.algo.updates, "critic_loss": lc, "actor_loss": la, "buffer": len(self.algo.buffer)}

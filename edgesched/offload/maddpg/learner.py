@@ -27,6 +27,7 @@ from edgesched.core.rng import rng as named_rng
 from edgesched.core.types import LOCAL, UAV
 from edgesched.learning import checkpoint as ckpt
 from edgesched.learning.replay_buffer import Field, ReplayBuffer
+from edgesched.learning.trainer import AlgoLearnerMixin
 from edgesched.model.queues import simulate
 from edgesched.offload.maddpg.policy import (
     CHECKPOINT_FORMAT,
@@ -164,7 +165,7 @@ class LearningMaddpgOffload(MaddpgOffload):
                                     "mean_reward": self.reward_sum / max(1, self.decisions)}}
 
 
-class MaddpgLearner:
+class MaddpgLearner(AlgoLearnerMixin):
     """``edgesched train --agent maddpg`` (see ``learning.trainer.Learner``)."""
 
     name = "maddpg"
@@ -184,13 +185,6 @@ class MaddpgLearner:
 
     def greedy_stage(self) -> MaddpgOffload:
         return MaddpgOffload(self.cfg, actor=self.algo.actor)
-
-    def modules(self) -> dict[str, nn.Module]:
-        return self.algo.modules()
-
-    def stats(self) -> dict[str, Any]:
-        lc, la = self.algo.last_losses
-        return {"updates": self.algo.updates, "critic_loss": lc, "actor_loss": la, "buffer": len(self.algo.buffer)}
 
     def describe(self) -> dict[str, Any]:
         return {"layout": self.algo.layout, "network": self.algo.spec,

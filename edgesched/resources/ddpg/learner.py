@@ -42,6 +42,7 @@ from edgesched.core.rng import rng as named_rng
 from edgesched.core.types import Allocation
 from edgesched.learning import checkpoint as ckpt
 from edgesched.learning.replay_buffer import Field, ReplayBuffer
+from edgesched.learning.trainer import AlgoLearnerMixin
 from edgesched.offload.lp import LpOffload
 from edgesched.resources.ddpg import features as feat
 from edgesched.resources.ddpg.networks import Critic
@@ -249,7 +250,7 @@ class LearningDdpgResources(DdpgResources):
                                   "mean_reward": self.reward_sum / self.transitions if self.transitions else 0.0}}
 
 
-class DdpgLearner:
+class DdpgLearner(AlgoLearnerMixin):
     """``edgesched train --agent ddpg`` (see ``learning.trainer.Learner``)."""
 
     name = "ddpg"
@@ -270,13 +271,6 @@ class DdpgLearner:
 
     def greedy_stage(self) -> DdpgResources:
         return DdpgResources(self.cfg, actor=self.algo.actor)
-
-    def modules(self) -> dict[str, nn.Module]:
-        return self.algo.modules()
-
-    def stats(self) -> dict[str, Any]:
-        lc, la = self.algo.last_losses
-        return {"updates": self.algo.updates, "critic_loss": lc, "actor_loss": la, "buffer": len(self.algo.buffer)}
 
     def describe(self) -> dict[str, Any]:
         return {"layout": self.algo.layout, "network": self.algo.spec,
