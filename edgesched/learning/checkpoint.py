@@ -81,3 +81,13 @@ def soft_update(pairs: list[tuple[nn.Module, nn.Module]], tau: float) -> None:
         for net, tgt in pairs:
             for p, pt in zip(net.parameters(), tgt.parameters()):
                 pt.mul_(1.0 - tau).add_(p, alpha=tau)
+
+
+def load_weights(path: Any, ck: dict[str, Any], **modules: nn.Module) -> None:
+    """Load ``ck[name]`` into each module given as ``name=module``; weights that do not fit
+    (missing key, other shapes) raise a one-line ``StageError`` naming the file."""
+    try:
+        for name, module in modules.items():
+            module.load_state_dict(ck[name])
+    except (RuntimeError, KeyError, TypeError) as exc:
+        raise StageError(f"{path}: network weights do not fit: {str(exc).splitlines()[0]}") from exc

@@ -26,7 +26,7 @@ import torch
 from torch import nn
 
 from edgesched.core.config import Config
-from edgesched.core.contracts import OffloadProblem, StageError
+from edgesched.core.contracts import OffloadProblem
 from edgesched.core.types import BS, G2A, LOCAL, UAV, V2I, OffloadSolution
 from edgesched.learning import checkpoint as ckpt
 from edgesched.model.energy import comm_energy, compute_energy, objective
@@ -174,10 +174,7 @@ def new_actor(cfg: Config, seed: int = 0) -> Actor:
 def load_actor(cfg: Config, path: str | Path) -> tuple[Actor, dict[str, Any]]:
     p, ck = read_checkpoint(cfg, path)
     actor = new_actor(cfg)
-    try:
-        actor.load_state_dict(ck["actor"])
-    except (RuntimeError, KeyError) as exc:
-        raise StageError(f"{p}: network weights do not fit: {str(exc).splitlines()[0]}") from exc
+    ckpt.load_weights(p, ck, actor=actor)
     return actor, ck.get("info", {})
 
 

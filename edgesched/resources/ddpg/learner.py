@@ -172,11 +172,7 @@ class Ddpg:
         """Continue learning from a checkpoint (actor and critic)."""
         p, ck = read_checkpoint(cfg, path)
         algo = cls(cfg, seed)
-        try:
-            algo.actor.load_state_dict(ck["actor"])
-            algo.critic.load_state_dict(ck["critic"])
-        except (RuntimeError, KeyError, TypeError) as exc:
-            raise StageError(f"{p}: network weights do not fit: {str(exc).splitlines()[0]}") from exc
+        ckpt.load_weights(p, ck, actor=algo.actor, critic=algo.critic)
         algo.actor_t.load_state_dict(algo.actor.state_dict())
         algo.critic_t.load_state_dict(algo.critic.state_dict())
         return algo

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from edgesched.core.config import Config
-from edgesched.core.contracts import ResourceInput, StageError
+from edgesched.core.contracts import ResourceInput
 from edgesched.core.types import Allocation
 from edgesched.learning import checkpoint as ckpt
 from edgesched.offload.lp import LpOffload
@@ -65,10 +65,7 @@ def load_actor(cfg: Config, path: str | Path) -> tuple[Actor, dict[str, Any]]:
     """(actor with the checkpoint's weights, the checkpoint's info)."""
     p, ck = read_checkpoint(cfg, path)
     actor = new_actor(cfg)
-    try:
-        actor.load_state_dict(ck["actor"])
-    except (RuntimeError, KeyError, TypeError) as exc:
-        raise StageError(f"{p}: network weights do not fit: {str(exc).splitlines()[0]}") from exc
+    ckpt.load_weights(p, ck, actor=actor)
     return actor, ck.get("info", {})
 
 

@@ -52,7 +52,7 @@ import torch
 from torch import nn
 
 from edgesched.core.config import Config
-from edgesched.core.contracts import StageError, TrajectoryInput
+from edgesched.core.contracts import TrajectoryInput
 from edgesched.core.types import TrajectoryResult
 from edgesched.learning import checkpoint as ckpt
 from edgesched.model.coverage import claim_coverage, coverage_mask, coverage_radius
@@ -221,10 +221,7 @@ def load_qnet(cfg: Config, path: str | Path) -> tuple[QNet, dict[str, Any]]:
     """Load and check a checkpoint; any problem raises a one-line ``StageError``."""
     p, ck = read_checkpoint(cfg, path)
     q = new_qnet(cfg)
-    try:
-        q.load_state_dict(ck["q"])
-    except (RuntimeError, KeyError) as exc:
-        raise StageError(f"{p}: network weights do not fit: {str(exc).splitlines()[0]}") from exc
+    ckpt.load_weights(p, ck, q=q)
     return q, ck.get("info", {})
 
 
