@@ -11,9 +11,8 @@ import time
 from collections import Counter
 from pathlib import Path
 
-import pytest
 from helpers import free_tcp_port
-from test_serve_e2e import Notify, Procs, ready
+from test_serve_e2e import Notify, ready
 
 from edgesched.apps.replay import run_replay
 from edgesched.core.config import load, repo_root
@@ -23,13 +22,6 @@ from edgesched.io.trace import read_json_mcap
 N = 8
 SETS = ("bus.slot_deadline_ms=600000",)
 STAGES = ["--trajectory", "socp", "--resources", "static", "--macro", "none"]
-
-
-@pytest.fixture
-def procs(tmp_path):
-    ps = Procs(tmp_path)
-    yield ps
-    ps.cleanup()
 
 
 def cell_args(cell: str) -> list[str]:

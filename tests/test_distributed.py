@@ -40,13 +40,6 @@ NO_WALL_CLOCK = ("bus.slot_deadline_ms=600000", "distributed.uav_budget_ms=12000
 STAGES = ["--resources", "static", "--macro", "none"]
 
 
-@pytest.fixture
-def procs(tmp_path):
-    ps = Procs(tmp_path)
-    yield ps
-    ps.cleanup()
-
-
 def sets(extra: tuple[str, ...] = ()) -> list[str]:
     return [a for o in NO_WALL_CLOCK + extra for a in ("--set", o)]
 

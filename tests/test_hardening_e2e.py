@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 import zenoh
 from helpers import free_tcp_port
-from test_serve_e2e import FAST, NO_WALL_CLOCK, START_S, Notify, Procs, assignments, ready, stage_args
+from test_serve_e2e import FAST, NO_WALL_CLOCK, START_S, Notify, assignments, ready, stage_args
 
 from edgesched.apps.playback import Playback
 from edgesched.apps.replay import run_replay
@@ -37,13 +37,6 @@ BIG = 10 ** 9
 @pytest.fixture(scope="module")
 def trace() -> str:
     return str(repo_root() / "traces" / "dense.mcap")
-
-
-@pytest.fixture
-def procs(tmp_path):
-    ps = Procs(tmp_path)
-    yield ps
-    ps.cleanup()
 
 
 def vehicles(slot: int, n: int, t: float = 0.0) -> bytes:

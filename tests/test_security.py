@@ -51,13 +51,6 @@ def trace() -> str:
 
 
 @pytest.fixture
-def procs(tmp_path):
-    ps = Procs(tmp_path)
-    yield ps
-    ps.cleanup()
-
-
-@pytest.fixture
 def held():
     """Zenoh sessions and declarations of a test, released at its end (also when it fails)."""
     items: list = []

@@ -169,13 +169,6 @@ class Procs:
                     p.kill()
 
 
-@pytest.fixture
-def procs(tmp_path):
-    ps = Procs(tmp_path)
-    yield ps
-    ps.cleanup()
-
-
 def ready(notify: Notify, procs: Procs, name: str) -> None:
     try:
         notify.wait(lambda m: "READY=1" in m, START_S)
