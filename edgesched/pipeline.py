@@ -38,6 +38,7 @@ from edgesched.model.links import ShadowState, compute_links
 from edgesched.model.queues import simulate
 from edgesched.offload.queue_estimate import QueueEstimator
 from edgesched.offload.registry import POLICIES as OFFLOAD
+from edgesched.resources.mapping import uniform_allocation
 from edgesched.resources.registry import POLICIES as RESOURCES
 from edgesched.trajectory.registry import POLICIES as TRAJECTORY
 
@@ -135,6 +136,8 @@ class Pipeline:
         self.slots_run = 0
         self._pending_feedback: ResourceFeedback | None = None
         self.on_feedback: Callable[[ResourceFeedback], None] | None = getattr(self.resources, "observe", None)
+        # resources.guard applies to a learned allocation (the baselines are the reference itself)
+        self._guarded = cfg.resources.guard == "uniform" and getattr(self.resources, "name", "") == "ddpg"
 
     # ------------------------------------------------------------------ helpers
     def _problem(self, inp: SlotInput, links: Links, alloc: Allocation, e_flight: float) -> tuple[OffloadProblem, np.ndarray]:
@@ -188,14 +191,33 @@ class Pipeline:
 
         # 4. LP(1) with Q̂ = historical averages (iteration 0)
         lp_ms: list[float] = []
+        by = cfg.pipeline.best_by
+        if by == "auto":
+            by = "successes" if cfg.lp.objective == "deadline" else "objective"
         prob, rates = self._problem(inp, links, alloc, e_flight)
-        drl = self._solve("drl", prob, rates, alloc, self.queues.initial(size, links.assoc), lp_ms)
+        q_init = self.queues.initial(size, links.assoc)
+        drl = self._solve("drl", prob, rates, alloc, q_init, lp_ms)
         candidates = [drl]
+        # 4b. resources.guard: the learned allocation judged by the slot's outcome against the
+        #     uniform mapping's (same LP(1), same Q̂, same ranking as the final choice); the
+        #     better one is the base the macro stage and LP(2) work on
+        base = drl
+        if self._guarded and int((size > 0).sum()) <= int(cfg.resources.guard_max_tasks):
+            t0 = time.perf_counter()
+            ualloc = uniform_allocation(size, links, cfg)
+            timings["guard"] = (time.perf_counter() - t0) * 1e3
+            uprob, urates = self._problem(inp, links, ualloc, e_flight)
+            uni = self._solve("uniform-guard", uprob, urates, ualloc, q_init, lp_ms)
+            candidates.append(uni)
+            if uni.rank(by) < drl.rank(by):
+                base = uni
+        guard_kept = "uniform" if base is not drl else ("actor" if len(candidates) > 1 else "unguarded")
+        alloc, prob, rates = base.alloc, base.problem, base.rates
 
         # 5. macro-adjustment of failed / surplus tasks
         t0 = time.perf_counter()
         macro = self.macro.adjust(MacroInput(inp.slot, veh.ids, size, tasks.deadline_s, links, self.uav_ids,
-                                             alloc, rates, drl.solution, drl.outcome, deadline=macro_deadline))
+                                             alloc, rates, base.solution, base.outcome, deadline=macro_deadline))
         timings["macro"] = (time.perf_counter() - t0) * 1e3
         changed = not (np.array_equal(macro.alloc.cells, alloc.cells)
                        and np.array_equal(macro.alloc.power_dbm, alloc.power_dbm))
@@ -203,7 +225,7 @@ class Pipeline:
         # 6. LP(2 …) (iteration > 0): Q̂ = the previous solution's FIFO waits (paper, envelope), or its
         #    service order (fifo), on the macro-adjusted allocation when the macro stage changed it
         fifo = cfg.lp.queue_term == "fifo"
-        prev = plain = drl
+        prev = plain = base
         mprob = mrates = None
         for it in range(1, cfg.lp.iterations):
             q_prev = self.queues.previous(prev.outcome, prev.problem, prev.solution.gamma)
@@ -217,9 +239,6 @@ class Pipeline:
                 candidates.append(prev)
             else:
                 prev = plain
-        by = cfg.pipeline.best_by
-        if by == "auto":
-            by = "successes" if cfg.lp.objective == "deadline" else "objective"
         without_macro = min((c for c in candidates if not c.label.startswith("macro")), key=lambda c: c.rank(by))
         subsets = action_subsets(len(macro.actions), int(cfg.pipeline.action_subsets)) \
             if cfg.pipeline.final == "best" and changed and cfg.lp.iterations > 1 else []   # no LP(2): no subsets
@@ -228,12 +247,12 @@ class Pipeline:
             # proper subset (in order) of a plan of ≤ pipeline.action_subsets actions, else its
             # prefixes (the checker re-applies each; same Q̂ as the whole plan's LP)
             minp = MacroInput(inp.slot, veh.ids, size, tasks.deadline_s, links, self.uav_ids, alloc, rates,
-                              drl.solution, drl.outcome)
+                              base.solution, base.outcome)
             for sub in subsets:
                 part = check([macro.actions[i] for i in sub], minp, cfg).alloc
                 kprob, krates = self._problem(inp, links, part, e_flight)
                 label = "macro-subset" + "".join(str(i + 1) for i in sub)
-                candidates.append(self._solve(label, kprob, krates, part, q_prev, lp_ms, warm=drl.solution,
+                candidates.append(self._solve(label, kprob, krates, part, q_prev, lp_ms, warm=base.solution,
                                               kept_actions=tuple(sub)))
         if cfg.pipeline.final == "best":    # never worse than without the macro stage, by construction
             final = min(candidates, key=lambda c: c.rank(by))
@@ -256,7 +275,7 @@ class Pipeline:
             if self._pending_feedback is not None:
                 pf = self._pending_feedback
                 self.on_feedback(ResourceFeedback(pf.slot, pf.inp, pf.alloc, pf.psi_drl, next_inp=r_inp, drl=pf.drl))
-            self._pending_feedback = ResourceFeedback(inp.slot, r_inp, alloc, drl.outcome.objective, drl=drl)
+            self._pending_feedback = ResourceFeedback(inp.slot, r_inp, drl.alloc, drl.outcome.objective, drl=drl)
 
         self.uav_pos = new_pos
         self.slots_run += 1
@@ -268,6 +287,7 @@ class Pipeline:
         metrics = records.metrics(inp, traj, new_pos, links, final.outcome, final.label, without_macro.outcome.objective,
                                   macro, e_flight, timings, self.cfg, alloc=final.alloc, solution=final.solution,
                                   successes_without_macro=int(without_macro.outcome.success.sum()))
+        metrics["resources_kept"] = guard_kept      # resources.guard: actor | uniform | unguarded
         return SlotResult(inp.slot, inp.t, assignments, metrics, new_pos, traj, links, drl, final, macro, timings)
 
     # ------------------------------------------------------------------ carried state (checkpoints)

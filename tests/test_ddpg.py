@@ -200,3 +200,32 @@ def test_shipped_checkpoint_loads_with_the_default_config():
     stage = build_stage("resources", "ddpg", CFG)
     alloc = stage.allocate(resource_input(slots(1, vehicles=50, uavs=5, load_mb=40.0)[0]))
     assert alloc.cells.sum() == CFG.channel.n_rb * CFG.channel.rb_time_units
+
+
+def test_guard_keeps_the_better_of_the_actor_and_the_uniform_mapping():
+    """resources.guard = uniform: each slot's base is the actor's allocation unless the uniform
+    mapping ranks better on the slot's outcome; so the guarded slot is never worse than the
+    unguarded one (fresh pipelines per slot: same Q̂, same links), and with an actor at low power
+    the uniform mapping (P_max) wins some slots."""
+    def pipe(guard, seed=7):
+        cfg = dataclasses.replace(CFG, resources=dataclasses.replace(CFG.resources, init_p_norm=0.2, batch_size=10_000,
+                                                                     guard=guard))
+        stage = LearningDdpgResources(cfg, seed=seed, algo=Ddpg(cfg, seed))      # untrained, no updates
+        return Pipeline(cfg, StageChoice(trajectory="hover", resources="ddpg", macro="none"), seed=seed,
+                        built={"resources": stage})
+
+    kept = []
+    for s in slots(6, load_mb=20.0):
+        g, u = pipe("uniform").run_slot(s), pipe("none").run_slot(s)
+        assert u.metrics["resources_kept"] == "unguarded"
+        assert len(g.metrics["lp_solve_ms"]) == len(u.metrics["lp_solve_ms"]) + 1        # one extra LP(1)
+        assert np.array_equal(g.drl.alloc.cells, u.drl.alloc.cells)                       # the actor's own proposal
+        assert g.final.rank("successes") <= u.final.rank("successes")
+        kept.append(g.metrics["resources_kept"])
+        if kept[-1] == "uniform":
+            assert np.all(g.final.alloc.power_dbm[g.final.alloc.counts() > 0] == CFG.channel.p_max_dbm)
+            assert g.final.rank("successes") < g.drl.rank("successes")
+    assert "uniform" in kept
+    # a baseline resources stage is not guarded (it is the reference itself)
+    base = Pipeline(CFG, StageChoice(trajectory="hover", resources="uniform", macro="none"), seed=1)
+    assert base.run_slot(slots(1)[0]).metrics["resources_kept"] == "unguarded"

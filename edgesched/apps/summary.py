@@ -235,6 +235,10 @@ class Summary:
         self._sketch("trajectory").extend(m.get("trajectory_solve_ms", []))
         self._sketch("lp").extend(m.get("lp_solve_ms", []))
         c["given_up"] += int(m.get("given_up", 0))
+        kept = m.get("resources_kept")
+        if kept in ("actor", "uniform"):     # resources.guard compared the actor with the uniform mapping
+            c["guard_slots"] += 1
+            c["guard_uniform"] += int(kept == "uniform")
         if "lp_milp" in m:                  # the offloading stage's MILP (lp.admission = milp | both)
             x = m["lp_milp"]
             c["lp_milp_runs"] += 1
@@ -280,6 +284,9 @@ class Summary:
             # tasks given up by the offloading stage (lp.objective = deadline): over the run, and their share of tasks
             "given_up": int(c["given_up"]),
             "given_up_share": c["given_up"] / tasks if tasks else 0.0,
+            # resources.guard: slots compared, and those where the uniform mapping was kept over the actor's
+            "guard_slots": int(c["guard_slots"]),
+            "guard_uniform": int(c["guard_uniform"]),
             "mean_delay_s": sums["delay"].value / tasks if tasks else 0.0,
             "mean_normalized_delay": sums["norm"].value / tasks if tasks else 0.0,
             "energy_j": {k: mean(k) for k in ("flight", "compute", "comm")},

@@ -413,6 +413,14 @@ class ResourceConfig:
     priority_level_penalty: float = c(0.1, TUNED + ": quotas depend only on ratios of r_f, so its level is free", "",
                                       "actor loss += this × (slot mean of the pre-sigmoid r_f)², keeps the priorities centred")
     torch_threads: int = c(1, IMPL + ": deterministic, leaves the second core to the pipeline", "", "torch.set_num_threads", hi=256, lo=1)
+    guard: str = c("uniform", IMPL + " (issue 22): the actor's allocation is judged by the slot's outcome, as the final choice "
+                   "is (LP(1) + FIFO execution, pipeline.best_by); at 50 × 5 and light load the uniform mapping had a "
+                   "lower delay in some slots", "",
+                   "uniform: each slot, the learned allocation is kept unless the uniform mapping (r_f = 0.5, P_max) "
+                   "gives more tasks on time or, as many, a lower objective (one extra LP(1)); none: always the actor's")
+    guard_max_tasks: int = c(1000, IMPL + ": above, the extra LP(1) costs more of the slot's deadline than it gains "
+                             "(benchmarks/scale.py)", "tasks", "resources.guard only in slots with at most this many active tasks",
+                             lo=0, hi=10_000_000)
     train_trajectory: str = c("socp", IMPL + ": the default pipeline's stage, so training sees deployment coverage", "",
                               "trajectory stage used by `edgesched train`")
     train_macro: str = c("none", IMPL + ": reward decoupling makes the macro stage irrelevant to the stored reward", "",
@@ -1002,6 +1010,7 @@ def validate(cfg: Config) -> None:
         (cfg.lp.iterations >= 1, "lp.iterations must be >= 1"),
         (cfg.lp.queue_term in ("fifo", "paper", "envelope"), "lp.queue_term must be 'fifo', 'paper' or 'envelope'"),
         (cfg.lp.objective in ("paper", "deadline"), "lp.objective must be 'paper' or 'deadline'"),
+        (cfg.resources.guard in ("uniform", "none"), "resources.guard must be 'uniform' or 'none'"),
         (cfg.lp.admission in ("reweighted", "milp", "both"), "lp.admission must be 'reweighted', 'milp' or 'both'"),
         (cfg.compute.overflow in ("drop", "queue"), "compute.overflow must be 'drop' or 'queue'"),
         (cfg.pipeline.final in ("lp2", "best"), "pipeline.final must be 'lp2' or 'best'"),

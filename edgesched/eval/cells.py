@@ -158,6 +158,8 @@ class Diagnostics:
         self.t_n = np.zeros(3)
         self.tasks = 0
         self.given_up: int | None = None
+        self.guarded = 0            # slots where resources.guard compared the actor with the uniform mapping
+        self.guard_uniform = 0      # … and kept the uniform mapping
         self.bound: list[dict[str, Any]] = []
 
     def add(self, res: Any) -> None:
@@ -189,6 +191,10 @@ class Diagnostics:
             use = out.active & (g[:, k] > 0) & np.isfinite(t)
             self.t_sum[k] += float(t[use].sum())
             self.t_n[k] += float(use.sum())
+        kept = res.metrics.get("resources_kept")
+        if kept in ("actor", "uniform"):
+            self.guarded += 1
+            self.guard_uniform += int(kept == "uniform")
         gu = res.metrics.get("given_up")
         if gu is not None:
             self.given_up = (self.given_up or 0) + (len(gu) if isinstance(gu, (list, tuple)) else int(gu))
@@ -220,6 +226,7 @@ class Diagnostics:
             "bound_success_rate": None, "bound_served_bit_share": None, "gap_success_to_bound": None,
             "gap_served_to_bound": None, "bound_exact_share": None, "guided_success_rate": None,
             "guided_served_bit_share": None,
+            "guard_uniform_share": self.guard_uniform / self.guarded if self.guarded else None,
         }
         if self.given_up is not None:
             out["given_up_share"] = self.given_up / self.tasks if self.tasks else 0.0
