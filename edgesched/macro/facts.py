@@ -4,7 +4,10 @@
 failed  = active task whose completion T_m exceeds its deadline T_max (slack ξ_m > 0);
 surplus = task that finishes at least ``llm.surplus_slack_s`` before its deadline while one
           of its links holds more than one cell (a vehicle without a task that still holds
-          cells finishes at t = 0 and counts as surplus: its cells are idle).
+          cells finishes at t = 0 and counts as surplus: its cells are idle), or a task the
+          offloading stage gave up (``lp.objective = deadline``: nothing of it is sent, so its
+          cells are idle too; at overload these are the only spare cells, issue 24).
+          A given-up task is not listed as failed: the LP judged it hopeless on this grid.
 
 Per link the facts carry two estimates, in cells of the time–frequency grid, assuming a
 link's rate grows in proportion to its cells (eq. 5 with k_l cells, one gain per link):
@@ -88,10 +91,19 @@ def _times(x: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(x), np.clip(x, 0.0, T_CAP_S), T_CAP_S)
 
 
+def given_up_mask(inp: MacroInput) -> np.ndarray:
+    """Active tasks the offloading stage gave up (sends nothing; False without such a stage)."""
+    g = getattr(inp.lp, "given_up", None)
+    if g is None:
+        return np.zeros(np.asarray(inp.outcome.active).shape, bool)
+    return np.asarray(g, bool) & np.asarray(inp.outcome.active, bool)
+
+
 def failed_mask(inp: MacroInput) -> np.ndarray:
+    """Late active tasks (ξ > 0), those given up excluded."""
     out = inp.outcome
     t = np.nan_to_num(np.asarray(out.t_total, float), nan=np.inf)
-    return np.asarray(out.active, bool) & (t > np.asarray(inp.deadline_s, float))
+    return np.asarray(out.active, bool) & (t > np.asarray(inp.deadline_s, float)) & ~given_up_mask(inp)
 
 
 def surplus_mask(inp: MacroInput, slack_s: float, counts: np.ndarray | None = None) -> np.ndarray:
@@ -99,7 +111,9 @@ def surplus_mask(inp: MacroInput, slack_s: float, counts: np.ndarray | None = No
     t = np.nan_to_num(np.asarray(out.t_total, float), nan=np.inf, posinf=np.inf)
     t = np.where(np.asarray(out.active, bool), t, 0.0)
     counts = inp.alloc.counts() if counts is None else counts
-    return (~failed_mask(inp)) & (np.asarray(inp.deadline_s, float) - t >= slack_s) & (counts.max(axis=1) > 1)
+    late = np.asarray(out.active, bool) & (t > np.asarray(inp.deadline_s, float))
+    spare = ~late & (np.asarray(inp.deadline_s, float) - t >= slack_s)
+    return (spare | given_up_mask(inp)) & (counts.max(axis=1) > 1)
 
 
 def upload_s(inp: MacroInput, m: int, link: int) -> float:
