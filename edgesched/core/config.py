@@ -418,8 +418,8 @@ class ResourceConfig:
                    "lower delay in some slots", "",
                    "uniform: each slot, the learned allocation is kept unless the uniform mapping (r_f = 0.5, P_max) "
                    "gives more tasks on time or, as many, a lower objective (one extra LP(1)); none: always the actor's")
-    guard_max_tasks: int = c(1000, IMPL + ": above, the extra LP(1) costs more of the slot's deadline than it gains "
-                             "(benchmarks/scale.py)", "tasks", "resources.guard only in slots with at most this many active tasks",
+    guard_max_tasks: int = c(200, IMPL + ": = lp.per_node_above, the exact LP's range (both eval fleets); above, the "
+                             "extra LP(1) costs the slot deadline more than it gains (benchmarks/scale.py)", "tasks", "resources.guard only in slots with at most this many active tasks",
                              lo=0, hi=10_000_000)
     train_trajectory: str = c("socp", IMPL + ": the default pipeline's stage, so training sees deployment coverage", "",
                               "trajectory stage used by `edgesched train`")
