@@ -50,3 +50,55 @@ def test_the_facts_of_a_large_fleet_touch_only_the_listed_tasks(monkeypatch):
     assert f.n_failed > 100 and len(calls) == len(f.failed) + len(f.surplus) <= 2 * CFG.llm.max_listed
     monkeypatch.setattr(F, "_task", real)
     assert f == reference(inp, CFG)
+
+
+def overloaded(seed=3, n=40):
+    """Every active task late (vehicles without a task hold no cells); a third of them given up by the offloading stage (γ = [1, 0, 0],
+    nothing sent), as the deadline LP does at overload."""
+    inp = synthetic_input(seed, CFG, n_vehicles=n, n_uavs=3)
+    out, lp = inp.outcome, inp.lp
+    act = out.active
+    gu = act & (np.arange(n) % 3 == 0)
+    gamma = lp.gamma.copy()
+    gamma[gu] = [1.0, 0.0, 0.0]
+    t = np.where(act, np.maximum(out.t_total, inp.deadline_s + 0.3), 0.0)
+    t = np.where(gu, inp.deadline_s + CFG.fleet.slot_s, t)
+    out = type(out)(**{**out.__dict__, "t_total": t, "xi": np.maximum(0.0, t - inp.deadline_s) * act,
+                       "success": np.zeros(n, bool)})
+    lp = type(lp)(**{**lp.__dict__, "gamma": gamma, "given_up": gu})
+    cells = inp.alloc.cells.copy()
+    cells[~act] = 0                                   # vehicles without a task hold nothing
+    alloc = type(inp.alloc)(cells, inp.alloc.power_dbm, inp.alloc.time_units)
+    return MacroInput(**{**inp.__dict__, "outcome": out, "lp": lp, "alloc": alloc}), gu
+
+
+@pytest.mark.parametrize("mode", ["fallback", "always", "never"])
+def test_given_up_tasks_are_the_surplus_of_an_overloaded_slot(mode):
+    import dataclasses
+
+    cfg = dataclasses.replace(CFG, llm=dataclasses.replace(CFG.llm, given_up_surplus=mode))
+    inp, gu = overloaded()
+    assert not F.surplus_mask(inp, cfg.llm.surplus_slack_s).any()          # nobody has time to spare
+    f = F.slot_facts(inp, cfg)
+    if mode == "never":
+        assert f.n_surplus == 0 and f.n_failed == int(inp.outcome.active.sum())
+        return
+    # the given-up tasks' idle cells are offered (all but one per link), and they are no longer targets
+    assert f.n_surplus >= 1 and all(gu[s.m] for s in f.surplus)
+    for s in f.surplus:
+        for link in s.links:
+            assert link.give == min(F.NEED_CAP, link.n_cells - 1)
+    assert f.n_failed == int((inp.outcome.active & ~gu).sum()) and not any(gu[x.m] for x in f.failed)
+
+
+def test_fallback_leaves_a_slot_with_spare_tasks_unchanged():
+    import dataclasses
+
+    for seed in range(30):
+        inp = synthetic_input(seed, CFG, n_vehicles=40, n_uavs=3)
+        gu = inp.outcome.active & ~inp.outcome.success
+        inp = MacroInput(**{**inp.__dict__, "lp": type(inp.lp)(**{**inp.lp.__dict__, "given_up": gu})})
+        never = dataclasses.replace(CFG, llm=dataclasses.replace(CFG.llm, given_up_surplus="never"))
+        a = F.slot_facts(inp, CFG)
+        if a.n_surplus and any(not gu[s.m] for s in a.surplus):
+            assert a == F.slot_facts(inp, never), seed

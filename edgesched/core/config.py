@@ -464,6 +464,10 @@ class LlmConfig:
                              "serve: when the wall budget ends before the model has chosen an action, apply the "
                              "heuristic's actions instead (counted in macro_llm.fallback_reasons)")
     surplus_slack_s: float = c(0.4, IMPL, "s", "surplus = finishes this much before the deadline with > 1 RB")
+    given_up_surplus: str = c("fallback", IMPL + " (issue 24): from 2,000 vehicles at 1 Mb each no task has time to "
+                              "spare and the macro stage had no valid action; a given-up task sends nothing, its cells "
+                              "are idle", "", "tasks the offloading stage gave up as surplus (and not failed targets): "
+                              "fallback = only in slots where no other task can give a cell; always; never")
     max_listed: int = c(2, IMPL + ": as many as actions (llm.max_actions); the menu's candidates come from these "
                         "(2 × 2 tasks × 2 links each), so the prompt does not grow with the fleet", "",
                         "failed / surplus tasks the menu's candidate actions are drawn from, each", hi=64)
@@ -1011,6 +1015,7 @@ def validate(cfg: Config) -> None:
         (cfg.lp.queue_term in ("fifo", "paper", "envelope"), "lp.queue_term must be 'fifo', 'paper' or 'envelope'"),
         (cfg.lp.objective in ("paper", "deadline"), "lp.objective must be 'paper' or 'deadline'"),
         (cfg.resources.guard in ("uniform", "none"), "resources.guard must be 'uniform' or 'none'"),
+        (cfg.llm.given_up_surplus in ("fallback", "always", "never"), "llm.given_up_surplus must be 'fallback', 'always' or 'never'"),
         (cfg.lp.admission in ("reweighted", "milp", "both"), "lp.admission must be 'reweighted', 'milp' or 'both'"),
         (cfg.compute.overflow in ("drop", "queue"), "compute.overflow must be 'drop' or 'queue'"),
         (cfg.pipeline.final in ("lp2", "best"), "pipeline.final must be 'lp2' or 'best'"),

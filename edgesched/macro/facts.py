@@ -4,10 +4,12 @@
 failed  = active task whose completion T_m exceeds its deadline T_max (slack ξ_m > 0);
 surplus = task that finishes at least ``llm.surplus_slack_s`` before its deadline while one
           of its links holds more than one cell (a vehicle without a task that still holds
-          cells finishes at t = 0 and counts as surplus: its cells are idle), or a task the
-          offloading stage gave up (``lp.objective = deadline``: nothing of it is sent, so its
-          cells are idle too; at overload these are the only spare cells, issue 24).
-          A given-up task is not listed as failed: the LP judged it hopeless on this grid.
+          cells finishes at t = 0 and counts as surplus: its cells are idle).
+          ``llm.given_up_surplus``: a task the offloading stage gave up (``lp.objective =
+          deadline``) sends nothing, so its cells are idle too; ``fallback`` (default) makes
+          such tasks the surplus — and no longer failed targets — in the slots where no other
+          task can give a cell (at overload these are the only spare cells, issue 24);
+          ``always`` in every slot; ``never`` not.
 
 Per link the facts carry two estimates, in cells of the time–frequency grid, assuming a
 link's rate grows in proportion to its cells (eq. 5 with k_l cells, one gain per link):
@@ -99,21 +101,25 @@ def given_up_mask(inp: MacroInput) -> np.ndarray:
     return np.asarray(g, bool) & np.asarray(inp.outcome.active, bool)
 
 
-def failed_mask(inp: MacroInput) -> np.ndarray:
-    """Late active tasks (ξ > 0), those given up excluded."""
+def failed_mask(inp: MacroInput, given_up_surplus: bool = False) -> np.ndarray:
+    """Late active tasks (ξ > 0); ``given_up_surplus``: those given up excluded (they are surplus)."""
     out = inp.outcome
     t = np.nan_to_num(np.asarray(out.t_total, float), nan=np.inf)
-    return np.asarray(out.active, bool) & (t > np.asarray(inp.deadline_s, float)) & ~given_up_mask(inp)
+    late = np.asarray(out.active, bool) & (t > np.asarray(inp.deadline_s, float))
+    return late & ~given_up_mask(inp) if given_up_surplus else late
 
 
-def surplus_mask(inp: MacroInput, slack_s: float, counts: np.ndarray | None = None) -> np.ndarray:
+def surplus_mask(inp: MacroInput, slack_s: float, counts: np.ndarray | None = None,
+                 given_up_surplus: bool = False) -> np.ndarray:
     out = inp.outcome
     t = np.nan_to_num(np.asarray(out.t_total, float), nan=np.inf, posinf=np.inf)
     t = np.where(np.asarray(out.active, bool), t, 0.0)
     counts = inp.alloc.counts() if counts is None else counts
     late = np.asarray(out.active, bool) & (t > np.asarray(inp.deadline_s, float))
     spare = ~late & (np.asarray(inp.deadline_s, float) - t >= slack_s)
-    return (spare | given_up_mask(inp)) & (counts.max(axis=1) > 1)
+    if given_up_surplus:
+        spare = spare | given_up_mask(inp)
+    return spare & (counts.max(axis=1) > 1)
 
 
 def upload_s(inp: MacroInput, m: int, link: int) -> float:
@@ -216,17 +222,28 @@ def slot_facts(inp: MacroInput, cfg: Config) -> SlotFacts:
     deadline = np.asarray(inp.deadline_s, float)
     t = np.where(active, _times(out.t_total), 0.0)
     names = np.asarray(inp.vehicle_ids).astype(str)       # ties → vehicle id as text (as str(id) sorts)
-    fm = np.flatnonzero(failed_mask(inp))
-    late = np.maximum(0.0, t - deadline)[fm]
-    top_f = fm[np.lexsort((names[fm], -late))[:k]].tolist()
-    failed = [_task(inp, m, True, counts) for m in top_f]
-    sm = np.flatnonzero(surplus_mask(inp, cfg.llm.surplus_slack_s, counts))
-    n_surplus, surplus = 0, []
-    if len(sm):
+    mode = str(cfg.llm.given_up_surplus)
+
+    def givers(gu: bool) -> tuple[np.ndarray, np.ndarray]:
+        sm = np.flatnonzero(surplus_mask(inp, cfg.llm.surplus_slack_s, counts, given_up_surplus=gu))
+        if not len(sm):
+            return sm, np.zeros(0, np.int64)
         g = gives(counts[sm], uploads_s(inp, sm), (deadline - t)[sm][:, None])
         g[np.asarray(inp.links.assoc)[sm] < 0, G2A] = 0              # no UAV: no g2a link
         total = np.where(g >= 1, g, 0).sum(axis=1)
-        keep, total = sm[total > 0], total[total > 0]
+        return sm[total > 0], total[total > 0]
+
+    gu = mode == "always"
+    keep, total = givers(gu)
+    if mode == "fallback" and not len(keep) and given_up_mask(inp).any():
+        gu = True                                   # no task can give a cell: the given-up ones' idle cells
+        keep, total = givers(True)
+    fm = np.flatnonzero(failed_mask(inp, gu))
+    late = np.maximum(0.0, t - deadline)[fm]
+    top_f = fm[np.lexsort((names[fm], -late))[:k]].tolist()
+    failed = [_task(inp, m, True, counts) for m in top_f]
+    n_surplus, surplus = 0, []
+    if len(keep):
         spare = np.maximum(0.0, deadline - t)[keep]
         n_surplus = len(keep)
         top_s = keep[np.lexsort((names[keep], -spare, -total))[:k]].tolist()
