@@ -13,7 +13,9 @@ stage, p50 / p99 of the wall time and of the process CPU time (the LLM's two thr
   trajectory, links, resources (with its probe LP, also shown alone as ``probe_lp``), lp (every
   LP solve of the slot), macro (the LLM's call with facts and menu), records (the assignments
   and metrics records built and JSON-encoded), scene (the Foxglove scene built and encoded),
-  slot (``Pipeline.run_slot`` + JSON + scene: what one slot costs end to end).
+  publish (``Pipeline.run_slot`` + JSON: what `serve` computes before it publishes the slot's
+  assignments — it builds the scene after the publication), slot (publish + scene: what one
+  slot costs end to end).
 
 Also per fleet: the grid (time units T per slot), the LLM's calls / decisions / not-called
 reasons, peak RSS.  The exponent b of cost ∝ M^b is fitted per stage (least squares on
@@ -38,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-STAGES = ("trajectory", "links", "resources", "probe_lp", "lp", "macro", "records", "scene", "slot")
+STAGES = ("trajectory", "links", "resources", "probe_lp", "lp", "macro", "records", "scene", "publish", "slot")
 DEFAULT_FLEETS = "50x5,500x20,2000x50,5000x50,10000x100"
 DEFAULT_SLOTS = "30,20,10,10,5"
 
@@ -133,9 +135,11 @@ def run_child(trace: str, slots: int, macro: str, out: str) -> None:
         wall["probe_lp"].append(probe_ms[-1] if probe_ms else 0.0)
         wall["records"].append((r1 - r0) * 1e3)
         wall["scene"].append((t2 - t1) * 1e3)
+        wall["publish"].append((t1 - t0) * 1e3)
         wall["slot"].append((t2 - t0) * 1e3)
         for stage in ("trajectory", "links", "resources", "probe_lp", "lp", "macro"):
             cpu[stage].append(slot_cpu.get(stage, 0.0))
+        cpu["publish"].append((c1 - c0) * 1e3)
         cpu["slot"].append((c2 - c0) * 1e3)
         cpu["records"].append((rc1 - rc0) * 1e3)
         cpu["scene"].append((c2 - c1) * 1e3)
