@@ -413,6 +413,14 @@ class ResourceConfig:
     priority_level_penalty: float = c(0.1, TUNED + ": quotas depend only on ratios of r_f, so its level is free", "",
                                       "actor loss += this × (slot mean of the pre-sigmoid r_f)², keeps the priorities centred")
     torch_threads: int = c(1, IMPL + ": deterministic, leaves the second core to the pipeline", "", "torch.set_num_threads", hi=256, lo=1)
+    guard: str = c("uniform", IMPL + " (issue 22): the actor's allocation is judged by the slot's outcome, as the final choice "
+                   "is (LP(1) + FIFO execution, pipeline.best_by); at 50 × 5 and light load the uniform mapping had a "
+                   "lower delay in some slots", "",
+                   "uniform: each slot, the learned allocation is kept unless the uniform mapping (r_f = 0.5, P_max) "
+                   "gives more tasks on time or, as many, a lower objective (one extra LP(1)); none: always the actor's")
+    guard_max_tasks: int = c(200, IMPL + ": = lp.per_node_above, the exact LP's range (both eval fleets); above, the "
+                             "extra LP(1) costs the slot deadline more than it gains (benchmarks/scale.py)", "tasks", "resources.guard only in slots with at most this many active tasks",
+                             lo=0, hi=10_000_000)
     train_trajectory: str = c("socp", IMPL + ": the default pipeline's stage, so training sees deployment coverage", "",
                               "trajectory stage used by `edgesched train`")
     train_macro: str = c("none", IMPL + ": reward decoupling makes the macro stage irrelevant to the stored reward", "",
@@ -456,6 +464,10 @@ class LlmConfig:
                              "serve: when the wall budget ends before the model has chosen an action, apply the "
                              "heuristic's actions instead (counted in macro_llm.fallback_reasons)")
     surplus_slack_s: float = c(0.4, IMPL, "s", "surplus = finishes this much before the deadline with > 1 RB")
+    given_up_surplus: str = c("fallback", IMPL + " (issue 24): from 2,000 vehicles at 1 Mb each no task has time to "
+                              "spare and the macro stage had no valid action; a given-up task sends nothing, its cells "
+                              "are idle", "", "tasks the offloading stage gave up as surplus (and not failed targets): "
+                              "fallback = only in slots where no other task can give a cell; always; never")
     max_listed: int = c(2, IMPL + ": as many as actions (llm.max_actions); the menu's candidates come from these "
                         "(2 × 2 tasks × 2 links each), so the prompt does not grow with the fleet", "",
                         "failed / surplus tasks the menu's candidate actions are drawn from, each", hi=64)
@@ -1002,6 +1014,8 @@ def validate(cfg: Config) -> None:
         (cfg.lp.iterations >= 1, "lp.iterations must be >= 1"),
         (cfg.lp.queue_term in ("fifo", "paper", "envelope"), "lp.queue_term must be 'fifo', 'paper' or 'envelope'"),
         (cfg.lp.objective in ("paper", "deadline"), "lp.objective must be 'paper' or 'deadline'"),
+        (cfg.resources.guard in ("uniform", "none"), "resources.guard must be 'uniform' or 'none'"),
+        (cfg.llm.given_up_surplus in ("fallback", "always", "never"), "llm.given_up_surplus must be 'fallback', 'always' or 'never'"),
         (cfg.lp.admission in ("reweighted", "milp", "both"), "lp.admission must be 'reweighted', 'milp' or 'both'"),
         (cfg.compute.overflow in ("drop", "queue"), "compute.overflow must be 'drop' or 'queue'"),
         (cfg.pipeline.final in ("lp2", "best"), "pipeline.final must be 'lp2' or 'best'"),
