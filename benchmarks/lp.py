@@ -15,10 +15,12 @@ Problems per fleet:
   trivial; ``scaled`` measures the solver where it has work to do.
 
 Methods: ``paper`` (``lp.objective = paper``), ``deadline`` (the default: the joint model up to
-``lp.per_node_above`` active tasks, node by node above), ``deadline+milp`` (``lp.admission = both``,
+``lp.per_node_above`` active tasks, node by node above), ``deadline-cold`` (the same with
+``lp.fifo_warm_start = false``: every LP started cold, as before that key), ``deadline+milp`` (``lp.admission = both``,
 the MILP after the fast path, ``lp.milp_time_limit_s``), ``per-node`` (the large-fleet path forced).
 Per fleet × method: p50 / p99 of the wall time of one solve, the median CPU time, the on-time
-tasks executed (FIFO simulated) per slot, the MILP time-outs; every method solves every problem in
+tasks executed (FIFO simulated) per slot, the MILP time-outs, the HiGHS runs and simplex iterations
+of one solve (machine-independent work); every method solves every problem in
 turn (interleaved), so a busy machine slows them alike.  ``resolve``: the candidates' re-solves of a
 slot (``pipeline.action_subsets``): the same problem with one macro action's change (two links'
 rates moved), p50 / p99 of one re-solve and of the slot's 7 re-solves (LP(2) + 6 subsets).
@@ -138,9 +140,34 @@ def ms(xs: list[float], q: float) -> float:
 METHODS = {
     "paper": ["lp.objective=paper"],
     "deadline": ["lp.objective=deadline"],
+    "deadline-cold": ["lp.objective=deadline", "lp.fifo_warm_start=false"],
     "deadline+milp": ["lp.objective=deadline", "lp.admission=both"],
     "per-node": ["lp.objective=deadline", "lp.per_node_above=0"],
 }
+
+
+class RunCounter:
+    """Counts HiGHS runs and simplex iterations (the work of a solve, whatever the machine's load):
+    wraps ``highspy.Highs.run`` while active."""
+
+    def __init__(self) -> None:
+        self.runs = 0
+        self.iterations = 0
+        self._orig = highspy.Highs.run
+
+    def __enter__(self) -> "RunCounter":
+        orig, counter = self._orig, self
+
+        def run(h):
+            status = orig(h)
+            counter.runs += 1
+            counter.iterations += int(h.getInfo().simplex_iteration_count)
+            return status
+        highspy.Highs.run = run
+        return self
+
+    def __exit__(self, *exc) -> None:
+        highspy.Highs.run = self._orig
 
 
 def bench_solves(name: str, probs: list, eff: Config, methods: list[str], reps: int) -> list[dict]:
@@ -149,6 +176,8 @@ def bench_solves(name: str, probs: list, eff: Config, methods: list[str], reps: 
     cpu: dict[str, list[float]] = {m: [] for m in methods}
     ontime: dict[str, list[int]] = {m: [] for m in methods}
     facts: dict[str, dict[str, int]] = {m: {"milp_timeouts": 0, "milp_runs": 0, "given_up": 0} for m in methods}
+    runs: dict[str, list[int]] = {m: [] for m in methods}
+    iters: dict[str, list[int]] = {m: [] for m in methods}
     for prob, q in probs:
         for m in methods:                                  # warm-up: caches, first-call imports
             solvers[m].solve(prob, q)
@@ -162,7 +191,13 @@ def bench_solves(name: str, probs: list, eff: Config, methods: list[str], reps: 
                 wall[m].append(time.perf_counter() - t0)
                 cpu[m].append(time.process_time() - c0)
         for m in methods:
-            sol = solvers[m].solve(prob, q)
+            dl = getattr(solvers[m], "_deadline", None)
+            if dl is not None:
+                dl._node_cache.clear()
+            with RunCounter() as rc:
+                sol = solvers[m].solve(prob, q)
+            runs[m].append(rc.runs)
+            iters[m].append(rc.iterations)
             out = simulate(prob, sol.gamma, solvers[m].cfg, given_up=sol.given_up)
             ontime[m].append(int(out.success.sum()))
             facts[m]["given_up"] += int(sol.given_up_mask().sum())
@@ -174,7 +209,9 @@ def bench_solves(name: str, probs: list, eff: Config, methods: list[str], reps: 
         rows.append({"problems": name, "method": m, "slots": len(probs), "p50_ms": ms(wall[m], 50), "p99_ms": ms(wall[m], 99),
                      "cpu_p50_ms": ms(cpu[m], 50), "on_time_per_slot": float(np.mean(ontime[m])),
                      "active_per_slot": float(np.mean([(p.bits > 0).sum() for p, _ in probs])),
-                     "given_up_per_slot": facts[m]["given_up"] / max(1, len(probs)), **facts[m]})
+                     "given_up_per_slot": facts[m]["given_up"] / max(1, len(probs)),
+                     "highs_runs_per_slot": float(np.mean(runs[m])), "simplex_iterations_per_slot": float(np.mean(iters[m])),
+                     **facts[m]})
     return rows
 
 
@@ -257,7 +294,7 @@ def main() -> int:
     ap.add_argument("--fleets", default="50x5,100x10,500x20,2000x50,5000x50")
     ap.add_argument("--slots", type=int, default=8)
     ap.add_argument("--reps", type=int, default=3)
-    ap.add_argument("--methods", default="paper,deadline,deadline+milp,per-node")
+    ap.add_argument("--methods", default="paper,deadline,deadline-cold,deadline+milp,per-node")
     ap.add_argument("--json", default="benchmarks/results/lp.json")
     ap.add_argument("--png", default="benchmarks/results/lp.png")
     args = ap.parse_args()
@@ -282,13 +319,13 @@ def main() -> int:
                 api = {"vehicles": v, **bench_api(probs, eff)}
         print(f"{v} x {u} done", file=sys.stderr)
     hdr = (f"{'fleet':>9} {'problems':>8} {'method':>14} {'active':>7} {'p50 ms':>8} {'p99 ms':>8} {'cpu p50':>8} "
-           f"{'on time':>8} {'given up':>8} {'MILP t/o':>8}")
+           f"{'on time':>8} {'given up':>8} {'MILP t/o':>8} {'runs':>5} {'iters':>6}")
     print(hdr)
     for r in rows:
         to = f"{r['milp_timeouts']}/{r['milp_runs']}" if r["milp_runs"] else "-"
         print(f"{r['vehicles']:>5} x{r['uavs']:>3} {r['problems']:>8} {r['method']:>14} {r['active_per_slot']:>7.0f} "
               f"{r['p50_ms']:>8.2f} {r['p99_ms']:>8.2f} {r['cpu_p50_ms']:>8.2f} {r['on_time_per_slot']:>8.1f} "
-              f"{r['given_up_per_slot']:>8.1f} {to:>8}")
+              f"{r['given_up_per_slot']:>8.1f} {to:>8} {r['highs_runs_per_slot']:>5.1f} {r['simplex_iterations_per_slot']:>6.0f}")
     print()
     print(f"{'fleet':>9} {'problems':>8} {'re-solve p50':>12} {'p99':>8} {'slot (7) p50':>12} {'p99':>8}")
     for r in resolves:

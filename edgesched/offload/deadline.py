@@ -62,8 +62,10 @@ from edgesched.offload.fifo_lp import (
     arrivals,
     branches,
     build_fifo_lp,
+    fifo_start,
     quiet_highs,
     service_orders,
+    set_start,
 )
 
 BISECTIONS = 24       # of the late filling's completion time: (T_max + Δt) / 2²⁴ ≈ 0.1 µs
@@ -165,6 +167,30 @@ def build_relaxed(b: Branches, cfg: Config, key_i: np.ndarray, key_u: np.ndarray
     start, index, value, lo, hi = rows.csr()
     lp = LpModel(b.act, n, paper.copy(), lower, upper, start, index, value, lo, hi)
     return Relaxed(b, lp, paper, part, is_bs, node_start)
+
+
+def relaxed_start(rel: Relaxed, gamma_act: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """A starting point of the relaxed model: the tasks with z = 1 keep their ratios ``gamma_act``
+    (per active position), the others send nothing (z = 0); F by the recurrences in π,
+    T = min(max(T^o, F), T_max) (a point HiGHS crashes a basis from, feasible or nearly)."""
+    b = rel.b
+    g = np.where(z[:, None] > 0.5, np.clip(gamma_act, 0.0, 1.0), 0.0)
+    g[:, 1] *= b.use_u
+    g[:, 2] *= b.use_i
+    g[:, 0] = np.where(z > 0.5, np.maximum(1.0 - g[:, 1] - g[:, 2], 0.0), 0.0)
+    part, is_bs = rel.part_task, rel.part_bs
+    col = np.where(is_bs, 2, 1)
+    gp = g[part, col]
+    a = np.where(is_bs, b.tx_i[part], b.tx_u[part]) * gp
+    p = np.where(is_bs, b.w_i[part], b.w_u[part]) * gp
+    f = np.zeros(part.size)
+    ends = list(rel.node_start[1:]) + [part.size]
+    for s0, s1 in zip(rel.node_start.tolist(), ends):
+        c = np.cumsum(p[s0:s1])
+        f[s0:s1] = c + np.maximum.accumulate(a[s0:s1] - (c - p[s0:s1]))     # max_{i ≤ j} (a_i + Σ_{l=i..j} p_l)
+    t = b.w_o * g[:, 0]
+    np.maximum.at(t, part, f)
+    return np.concatenate([g[:, 0], g[:, 1], g[:, 2], np.minimum(t, b.tmax), (z > 0.5).astype(float), f])
 
 
 # ====================================================================== HiGHS helpers
@@ -425,8 +451,10 @@ class DeadlineFirst:
         self._node_cache: dict[tuple, object] = {}
 
     # -------------------------------------------------------------- admission
-    def _reweighted(self, rel: Relaxed, zlo: np.ndarray, zhi: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-        """Reweighted ℓ1 on the lateness indicators 1 − z of the free tasks; (z, LP solves)."""
+    def _reweighted(self, rel: Relaxed, zlo: np.ndarray, zhi: np.ndarray, start: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, int]:
+        """Reweighted ℓ1 on the lateness indicators 1 − z of the free tasks; (z, LP solves).
+        ``start``: a point of the relaxed model the first LP starts from (``relaxed_start``)."""
         lp, n, h = rel.lp, rel.n, self._h
         eps = float(self.cfg.lp.reweight_epsilon)
         cost = DELTA * rel.paper_cost.copy()
@@ -437,6 +465,8 @@ class DeadlineFirst:
                         lp.row_lower, lp.row_upper)
         model.col_lower[Z], model.col_upper[Z] = zlo, zhi
         pass_model(h, model)
+        if start is not None:
+            set_start(h, np.clip(start, model.col_lower, model.col_upper))
         x = run_lp(h, lp.ncol)
         solves = 1
         for _ in range(int(self.cfg.lp.reweight_rounds)):
@@ -458,23 +488,27 @@ class DeadlineFirst:
             lo_now = np.where(z > Z_KEPT, 1.0, zlo)          # the kept stay kept
             free = np.flatnonzero(lo_now > zlo)
             set_bounds(h, Z[free], lo_now[free], zhi[free])
+            h.setOptionValue("simplex_strategy", DUAL)
+            stale = False                                  # the loaded bounds' last run was infeasible
             for c in cand.tolist():
                 if x[Z[c]] > Z_KEPT:
                     continue
                 set_bounds(h, Z[[c]], np.ones(1), np.ones(1))
-                h.setOptionValue("simplex_strategy", DUAL)
                 h.run()
                 solves += 1
                 if h.getModelStatus() == highspy.HighsModelStatus.kOptimal:
                     x = np.asarray(h.getSolution().col_value)[:lp.ncol]
                     lo_now[c] = 1.0
-                else:
+                    stale = False
+                else:                                      # undo; the next try's dual simplex starts from here
                     set_bounds(h, Z[[c]], lo_now[[c]], zhi[[c]])
-                    h.run()                                # back to the last feasible basis
-                    solves += 1
-                    if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
-                        raise LpError("HiGHS: the admission LP lost its feasible basis")
-                    x = np.asarray(h.getSolution().col_value)[:lp.ncol]
+                    stale = True
+            if stale:
+                h.run()                                    # back to an optimal basis for stage 3's warm start
+                solves += 1
+                if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+                    raise LpError("HiGHS: the admission LP lost its feasible basis")
+                x = np.asarray(h.getSolution().col_value)[:lp.ncol]
         return x[Z], x, solves
 
     def _milp(self, rel: Relaxed, zlo: np.ndarray, zhi: np.ndarray, start: np.ndarray, start_x: np.ndarray | None,
@@ -606,6 +640,8 @@ class DeadlineFirst:
         hard = kept_global[bs.act]
         lp.col_upper[4 * n:5 * n][hard] = 0.0
         pass_model(self._h, lp)
+        if self.cfg.lp.fifo_warm_start:
+            set_start(self._h, fifo_start(bs, orders, g))     # the answer's own point: a few iterations from it
         try:
             x = run_lp(self._h, lp.ncol)
         except LpError:
@@ -663,7 +699,10 @@ class DeadlineFirst:
         kept = on_base & ~hopeless | trivial
         z_fast = x_fast = cand_fast = None
         if admission in ("reweighted", "both") and not everyone:      # … no admission needed
-            z_fast, x_fast, k = self._reweighted(rel, zlo, zhi)
+            start = None
+            if base is not None and cfg.lp.fifo_warm_start:   # the paper floor's on-time tasks as they are
+                start = relaxed_start(rel, base.gamma[b.act], np.clip(on_base.astype(float), zlo, zhi))
+            z_fast, x_fast, k = self._reweighted(rel, zlo, zhi, start)
             facts["lp_solves"] += k
             cand_fast = ((z_fast > Z_KEPT) | trivial) & ~hopeless
             if cand_fast.sum() >= kept.sum():

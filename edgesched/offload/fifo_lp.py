@@ -229,3 +229,42 @@ def build_fifo_lp(prob: OffloadProblem, orders: tuple[np.ndarray, list[np.ndarra
 def arrivals(b: Branches, gamma_act: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Arrival time of each active vehicle's part at the BS and at its UAV (0: nothing sent)."""
     return gamma_act[:, 2] * b.tx_i, gamma_act[:, 1] * b.tx_u
+
+
+def fifo_start(b: Branches, orders: tuple[np.ndarray, list[np.ndarray]], gamma_act: np.ndarray) -> np.ndarray:
+    """A starting point for ``build_fifo_lp(…, orders, …)``: the ratios ``gamma_act`` (per active
+    position; a part not in its node's order sends nothing) with the FIFO times they execute to
+    in that order — F_j = max(a_j, F_{j−1}) + w_j γ_j, T = max(T^o, F), ξ = (T − T_max)⁺.
+    HiGHS crashes a basis from it (``Highs.setSolution``): the exact LP for the order of a
+    nearby answer then takes a few simplex iterations instead of hundreds."""
+    n = b.act.size
+    g = np.clip(gamma_act, 0.0, 1.0).copy()
+    bs_order, uav_orders = orders
+    sent_i, sent_u = np.zeros(n, bool), np.zeros(n, bool)
+    sent_i[bs_order] = True
+    for o in uav_orders:
+        sent_u[o] = True
+    g[~sent_i, 2] = 0.0
+    g[~sent_u, 1] = 0.0
+    g[:, 0] = np.maximum(1.0 - g[:, 1] - g[:, 2], 0.0)
+    t = b.w_o * g[:, 0]
+    fs = []
+    for k, o in enumerate([bs_order] + list(uav_orders)):
+        col, tx, w = (2, b.tx_i, b.w_i) if k == 0 else (1, b.tx_u, b.w_u)
+        if o.size == 0:
+            continue
+        a, p = tx[o] * g[o, col], w[o] * g[o, col]
+        c = np.cumsum(p)
+        f = c + np.maximum.accumulate(a - (c - p))                 # max_{i ≤ j} (a_i + Σ_{l=i..j} p_l)
+        np.maximum.at(t, o, f)
+        fs.append(f)
+    f_all = np.concatenate(fs) if fs else np.zeros(0)
+    return np.concatenate([g[:, 0], g[:, 1], g[:, 2], t, np.maximum(t - b.tmax, 0.0), f_all])
+
+
+def set_start(h: highspy.Highs, x: np.ndarray) -> None:
+    """Hand HiGHS a primal starting point for the loaded LP (it crashes a basis from it)."""
+    sol = highspy.HighsSolution()
+    sol.col_value = x.tolist()
+    sol.value_valid = True
+    h.setSolution(sol)

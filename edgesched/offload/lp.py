@@ -62,8 +62,10 @@ from edgesched.offload.fifo_lp import (  # noqa: F401  (re-exported: the LP's bu
     arrivals,
     branches,
     build_fifo_lp,
+    fifo_start,
     quiet_highs,
     service_orders,
+    set_start,
 )
 from edgesched.offload.queue_estimate import QueueEstimator
 
@@ -216,7 +218,10 @@ class LpOffload:
             seen.append(key)
             lp = build_fifo_lp(prob, orders, cfg)
             try:
-                sol = to_solution(run_highs(self._h, lp), lp, m, cfg, prob)
+                load_model(self._h, lp)
+                if cfg.lp.fifo_warm_start:            # the proposal's own point, executed in its order
+                    set_start(self._h, fifo_start(b, orders, g))
+                sol = to_solution(solve_loaded(self._h, lp.ncol), lp, m, cfg, prob)
             except LpError:              # an order the spacing makes infeasible: keep the others
                 proposal = None
                 continue
