@@ -310,3 +310,86 @@ def test_a_candidates_re_solve_has_no_floor_but_keeps_its_kept_in_time():
     promised = (prob.bits > 0) & ~again.given_up & (again.t_pred <= prob.deadline_s + 1e-9)
     assert out.success[promised].all()
     assert out.success.sum() >= executed(prob, first).success.sum() - 2      # about as good, no guarantee
+
+
+# ---------------------------------------------------------------- warm starts and exact early exits (issue 22)
+COLD = load(None, ["lp.objective=deadline", "lp.fifo_warm_start=false"])
+
+
+def test_fifo_start_is_the_executed_point_of_its_ratios():
+    """``fifo_start`` of an answer in its own arrival order: T is the executed FIFO completion
+    (``model.queues.simulate``) and every row of the exact FIFO LP holds at it (bar the order gap)."""
+    from edgesched.offload.fifo_lp import arrivals, build_fifo_lp, fifo_start, service_orders
+    for seed in range(6):
+        rng = np.random.default_rng(900 + seed)
+        prob = random_problem(rng, 30, n_uavs=3, p_norate=0.0, lo=1e6, hi=6e6)
+        sol = LpOffload(CFG).solve(prob, np.zeros((30, 2)))
+        b = branches(prob, CFG)
+        g = sol.gamma[b.act]
+        orders = service_orders(b, *arrivals(b, g), g[:, 2] > 1e-7, g[:, 1] > 1e-7)
+        x = fifo_start(b, orders, g)
+        lp = build_fifo_lp(prob, orders, CFG)
+        assert x.size == lp.ncol
+        out = simulate(prob, sol.gamma, CFG)
+        n = b.act.size
+        np.testing.assert_allclose(x[3 * n:4 * n], out.t_total[b.act], rtol=1e-6, atol=1e-6)
+        act = np.zeros(lp.row_lower.size)
+        for r in range(act.size):
+            a, e = lp.start[r], lp.start[r + 1]
+            act[r] = lp.value[a:e] @ x[lp.index[a:e]]
+        gap_rows = np.isclose(lp.row_upper, -1e-6)
+        assert np.all(act[~gap_rows] <= lp.row_upper[~gap_rows] + 1e-6)
+        assert np.all(act[~gap_rows] >= lp.row_lower[~gap_rows] - 1e-6)
+
+
+def test_warm_started_lps_reach_the_cold_optimum_in_fewer_iterations():
+    """``lp.fifo_warm_start``: the same lexicographic outcome (on-time count, executed objective
+    to 1e-6) as every LP started cold, with fewer simplex iterations in all."""
+    import highspy
+    orig = highspy.Highs.run
+    iters = {"warm": 0, "cold": 0}
+    which = ["warm"]
+
+    def run(h):
+        st = orig(h)
+        iters[which[0]] += int(h.getInfo().simplex_iteration_count)
+        return st
+    highspy.Highs.run = run
+    try:
+        for seed in range(8):
+            rng = np.random.default_rng(4100 + seed)
+            prob = random_problem(rng, 40, n_uavs=3, p_zero=0.05, lo=0.5e6, hi=4e6)
+            q = np.zeros((40, 2))
+            which[0] = "warm"
+            w = executed(prob, LpOffload(DEADLINE).solve(prob, q), DEADLINE)
+            which[0] = "cold"
+            c = executed(prob, LpOffload(COLD).solve(prob, q), COLD)
+            assert w.success.sum() == c.success.sum()
+            assert w.objective == pytest.approx(c.objective, rel=1e-6, abs=1e-9)
+    finally:
+        highspy.Highs.run = orig
+    assert iters["warm"] < iters["cold"]
+
+
+def test_reweighting_stops_when_a_round_repeats_its_indicators_and_more_rounds_change_nothing():
+    """The exact early exit of the reweighted-ℓ1 rounds: once a round returns the z it was
+    weighted by, further rounds would repeat it — so 3 rounds and 20 give the same z and the
+    same number of LP solves, and on some problem the exit is taken before the rounds run out."""
+    taken = 0
+    for seed in range(12):
+        prob = random_problem(np.random.default_rng(300 + seed), 35, n_uavs=3, p_norate=0.0, lo=0.6e6, hi=3e6)
+        b = branches(prob, DEADLINE)
+        hopeless = standalone_time(b) > b.tmax
+        zlo = (b.w_o <= b.tmax).astype(float) * ~hopeless
+        zhi = (~hopeless).astype(float)
+        res = []
+        for rounds in (3, 20):
+            cfg = load(None, ["lp.objective=deadline", f"lp.reweight_rounds={rounds}", "lp.repair_tries=0"])
+            rel = build_relaxed(b, cfg, *need_keys(b))
+            res.append(DeadlineFirst(cfg)._reweighted(rel, zlo, zhi))
+        (z3, _, k3), (z20, _, k20) = res
+        if k3 < 4:                                   # stopped before its 3 rounds
+            np.testing.assert_array_equal(z3, z20)
+            assert k3 == k20
+            taken += not np.all((z3 > 1 - 1e-6) | (z3 < 1e-6))     # stopped by the repeat, not by integrality
+    assert taken >= 1

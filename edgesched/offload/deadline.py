@@ -469,11 +469,15 @@ class DeadlineFirst:
             set_start(h, np.clip(start, model.col_lower, model.col_upper))
         x = run_lp(h, lp.ncol)
         solves = 1
+        z_last = None
         for _ in range(int(self.cfg.lp.reweight_rounds)):
             z = x[Z]
             free = (zhi > zlo)
             if not free.any() or np.all((z[free] > Z_KEPT) | (z[free] < 1.0 - Z_KEPT)):
                 break
+            if z_last is not None and np.array_equal(z, z_last):
+                break                                     # the same weights again: the same answer (exact)
+            z_last = z.copy()
             weight = 1.0 / (1.0 - np.clip(z, 0.0, 1.0) + eps)
             cost[Z] = -weight * eps                       # weight ε/(1 − z + ε) ∈ (0, 1]: on the scale of round 0
             set_costs(h, cost)
