@@ -16,7 +16,7 @@ Problems per fleet:
 
 Methods: ``paper`` (``lp.objective = paper``), ``deadline`` (the default: the joint model up to
 ``lp.per_node_above`` active tasks, node by node above), ``deadline-cold`` (the same with
-``lp.fifo_warm_start = false``: every LP started cold, as before that key), ``deadline+milp`` (``lp.admission = both``,
+``lp.warm_start = false``: every LP started cold, as before that key), ``deadline+milp`` (``lp.admission = both``,
 the MILP after the fast path, ``lp.milp_time_limit_s``), ``per-node`` (the large-fleet path forced).
 Per fleet × method: p50 / p99 of the wall time of one solve, the median CPU time, the on-time
 tasks executed (FIFO simulated) per slot, the MILP time-outs, the HiGHS runs and simplex iterations
@@ -140,7 +140,7 @@ def ms(xs: list[float], q: float) -> float:
 METHODS = {
     "paper": ["lp.objective=paper"],
     "deadline": ["lp.objective=deadline"],
-    "deadline-cold": ["lp.objective=deadline", "lp.fifo_warm_start=false"],
+    "deadline-cold": ["lp.objective=deadline", "lp.warm_start=false"],
     "deadline+milp": ["lp.objective=deadline", "lp.admission=both"],
     "per-node": ["lp.objective=deadline", "lp.per_node_above=0"],
 }

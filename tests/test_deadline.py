@@ -313,7 +313,7 @@ def test_a_candidates_re_solve_has_no_floor_but_keeps_its_kept_in_time():
 
 
 # ---------------------------------------------------------------- warm starts and exact early exits (issue 22)
-COLD = load(None, ["lp.objective=deadline", "lp.fifo_warm_start=false"])
+COLD = load(None, ["lp.objective=deadline", "lp.warm_start=false"])
 
 
 def test_fifo_start_is_the_executed_point_of_its_ratios():
@@ -343,7 +343,7 @@ def test_fifo_start_is_the_executed_point_of_its_ratios():
 
 
 def test_warm_started_lps_reach_the_cold_optimum_in_fewer_iterations():
-    """``lp.fifo_warm_start``: the same lexicographic outcome (on-time count, executed objective
+    """``lp.warm_start``: the same lexicographic outcome (on-time count, executed objective
     to 1e-6) as every LP started cold, with fewer simplex iterations in all."""
     import highspy
     orig = highspy.Highs.run

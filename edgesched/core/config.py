@@ -336,10 +336,11 @@ class LpConfig:
     exact_final: bool = c(True, IMPL, "", "objective = deadline: the last solve is the exact FIFO LP (eqs. 21–22) for "
                           "the answer's arrival order, the kept tasks' deadlines hard, so that its predicted times are the "
                           "executed ones; off: the relaxed-order model's answer as it is (on time all the same)")
-    fifo_warm_start: bool = c(True, IMPL + ": benchmarks/lp.py — the exact FIFO LPs start from the proposal's "
-                              "own point (HiGHS crashes a basis from it): a few simplex iterations instead of 200–450", "",
-                              "the exact FIFO LP (the paper's fifo round, the deadline solver's last solve) is handed "
-                              "the ratios it refines, executed in its order, as a starting point; off: a cold start")
+    warm_start: bool = c(True, IMPL + ": benchmarks/lp.py — the paper's envelope and FIFO LPs and the deadline "
+                         "solver's admission and exact LPs start from a nearby primal point (HiGHS crashes a basis "
+                         "from it): ≈ 40 % fewer simplex iterations a solve, the same on-time count", "",
+                         "the envelope LP starts from all-local, each exact FIFO LP from the ratios it refines executed "
+                         "in its order, the deadline admission LP from the paper floor's on-time tasks; off: cold starts")
     late_soft: bool = c(True, IMPL, "", "objective = deadline: with the on-time set fixed, the other tasks enter the "
                         "paper-objective LPs as late-allowed tasks (the kept stay hard), and only those that would end "
                         "after T_max + Δt are given up — the lexicographic second stage; off: all of them are given up "

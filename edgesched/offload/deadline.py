@@ -644,7 +644,7 @@ class DeadlineFirst:
         hard = kept_global[bs.act]
         lp.col_upper[4 * n:5 * n][hard] = 0.0
         pass_model(self._h, lp)
-        if self.cfg.lp.fifo_warm_start:
+        if self.cfg.lp.warm_start:
             set_start(self._h, fifo_start(bs, orders, g))     # the answer's own point: a few iterations from it
         try:
             x = run_lp(self._h, lp.ncol)
@@ -704,7 +704,7 @@ class DeadlineFirst:
         z_fast = x_fast = cand_fast = None
         if admission in ("reweighted", "both") and not everyone:      # … no admission needed
             start = None
-            if base is not None and cfg.lp.fifo_warm_start:   # the paper floor's on-time tasks as they are
+            if base is not None and cfg.lp.warm_start:   # the paper floor's on-time tasks as they are
                 start = relaxed_start(rel, base.gamma[b.act], np.clip(on_base.astype(float), zlo, zhi))
             z_fast, x_fast, k = self._reweighted(rel, zlo, zhi, start)
             facts["lp_solves"] += k

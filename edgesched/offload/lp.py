@@ -208,7 +208,11 @@ class LpOffload:
         for it in range(int(cfg.lp.fifo_iterations)):
             if proposal is None:
                 est = build_estimate_lp(prob, q, cfg, envelope=True)
-                proposal = to_solution(run_highs(self._h, est), est, m, cfg, prob)
+                load_model(self._h, est)
+                if cfg.lp.warm_start:                 # all local: feasible (no capacity used), T = T^o
+                    set_start(self._h, np.concatenate([np.ones(b.act.size), np.zeros(2 * b.act.size), b.w_o,
+                                                       np.maximum(b.w_o - b.tmax, 0.0)]))
+                proposal = to_solution(solve_loaded(self._h, est.ncol), est, m, cfg, prob)
             g = proposal.gamma[b.act]
             arr_i, arr_u = arrivals(b, g)
             orders = service_orders(b, arr_i, arr_u, g[:, 2] > EPS_SENT, g[:, 1] > EPS_SENT)
@@ -219,7 +223,7 @@ class LpOffload:
             lp = build_fifo_lp(prob, orders, cfg)
             try:
                 load_model(self._h, lp)
-                if cfg.lp.fifo_warm_start:            # the proposal's own point, executed in its order
+                if cfg.lp.warm_start:            # the proposal's own point, executed in its order
                     set_start(self._h, fifo_start(b, orders, g))
                 sol = to_solution(solve_loaded(self._h, lp.ncol), lp, m, cfg, prob)
             except LpError:              # an order the spacing makes infeasible: keep the others
