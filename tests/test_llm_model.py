@@ -110,9 +110,9 @@ def test_static_prefix_is_a_token_prefix_of_the_full_prompt(macro):
     assert len(prefix) == macro.prefix.n_tokens
     pre, suf = macro.engine.split_prompt(macro.static.full_text(data)).result()
     assert pre == prefix and suf == full[len(prefix):]
-    # ids and numbers only; bounded whatever the vehicle count: llm.menu_size rows of ≤ 12
-    # tokens, the history row ≤ 10, the chat markup 6
-    assert len(suf) <= CFG.llm.menu_size * 12 + 10 + 6
+    # ids and numbers only; bounded whatever the vehicle count: llm.menu_size rows of ≤ 10
+    # tokens (``1 f1v9 s1g8`` + newline), the history row ≤ 1 + 4 per slot, the chat markup 6
+    assert len(suf) <= CFG.llm.menu_size * 10 + 1 + 4 * CFG.llm.history_slots + 6
 
 
 def test_a_cached_prefix_call_evaluates_only_the_suffix_and_is_repeatable(macro):

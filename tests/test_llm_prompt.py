@@ -26,7 +26,7 @@ from edgesched.macro.llm.reply import REASONS, build_menu, clauses
 from edgesched.macro.llm.synthetic import synthetic_input
 
 CFG = Config()
-ROW = re.compile(r"^([1-9] f[1-9][vg](\+[1-9] s[1-9][vg]-[1-9]| p-?\d+)|h( (0|[+-]\d+))+)$")
+ROW = re.compile(r"^([1-9] f[1-9][vg]([1-9] s[1-9][vg][1-9]| p-?\d+)|h( (0|[+-]\d+))+)$")
 
 
 def data_of(facts, cfg=CFG, history=()):
@@ -36,7 +36,7 @@ def data_of(facts, cfg=CFG, history=()):
 def test_system_prompt_carries_the_configured_grid_power_and_action_forms():
     ps = PromptSet.load(CFG)
     assert f"{CFG.channel.n_rb} resource blocks" in ps.system and str(CFG.channel.p_max_dbm)[:2] in ps.system
-    assert "1 f1g+2 s2g-9" in ps.system and "$" not in ps.system
+    assert "1 f1g2 s2g9" in ps.system and "$" not in ps.system
     assert all(r in ps.system for r in REASONS)
     other = from_dict({"channel": {"p_max_dbm": 20.0}, "llm": {"max_actions": 3}})
     s = PromptSet.load(other).system

@@ -440,8 +440,9 @@ class LlmConfig:
                                "adaptive threads: n = floor(usable CPUs − CPUs busy with others + this), clipped to "
                                "[1, llm.n_threads]", lo=0.0, hi=1.0, hashed=False)
     n_ctx: int = c(4096, IMPL, "", "context length", hi=32_768)
-    menu_size: int = c(4, IMPL + ": 12 prompt tokens per entry; 4 keep the dynamic part ≈ 60 tokens "
-                       "(benchmarks/llm_decision.py)", "", "candidate actions listed (numbered) in the prompt, "
+    menu_size: int = c(3, IMPL + ": 10 prompt tokens per entry (issue 23: the decision is CPU-bound, ≈ 3.75 ms of "
+                       "CPU per prompt token); 3 keep the dynamic part ≈ 45 tokens (was 4: 65), the teacher's "
+                       "answers rarely need the 4th (docs/llm.md)", "", "candidate actions listed (numbered) in the prompt, "
                        "each chosen by one token", lo=1, hi=9)
     token_budget: int = c(8, IMPL + ": a decision samples llm.max_actions tokens (one per entry)", "tokens",
                           "max SAMPLED tokens of a decision (jump-forward tokens are not counted)", lo=0, hi=4096)
@@ -471,7 +472,8 @@ class LlmConfig:
                          "menu entries a decision chooses (min with the menu's size); LP(2) tries the plan's subsets", hi=16)
     rationale_max_chars: int = c(120, IMPL + ": two clauses of the heuristic's rationale", "chars",
                                  "the heuristic's rationale is cut to this (the LLM's is bounded by its grammar)", hi=1024)
-    history_slots: int = c(3, IMPL + ": the paper's historical feedback, within the dynamic part's budget", "",
+    history_slots: int = c(1, IMPL + ": the paper's historical feedback; 1 slot (4 prompt tokens, was 3: 8) keeps the "
+                           "dynamic part short (issue 23, docs/llm.md)", "",
                            "effects of the last k called slots' adjustments shown in the prompt (0 = none)", hi=64)
     prefix_reuse: str = c("trim", IMPL + ": trim saves the ≈ 15 ms restore of the 20 MB state per call; llama.cpp reuses "
                           "the freed cells from the same head, so the KV layout is a restore's (the replies are the same, "

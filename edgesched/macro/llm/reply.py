@@ -4,10 +4,10 @@ each, and the rationale written after the decision.
 The prompt's dynamic part lists at most ``llm.menu_size`` (≤ 9) candidate actions, numbered,
 each with the facts that matter (``prompt.py``)::
 
-    1 f1g+2 s2g-9        transfer: all the cells s2's g link can give (9) to f1's g link (needs 2)
-    2 f2v+3 s1v-5
+    1 f1g2 s2g9          transfer: all the cells s2's g link can give (9) to f1's g link (needs 2)
+    2 f2v3 s1v5
     3 f1g p17            power: f1's g link is at 17 dBm, raise it to P_max
-    h +2 0 -1            historical feedback
+    h +2                 historical feedback (the last llm.history_slots called slots)
 
 ``f1`` … are the failed tasks (latest first), ``s1`` … the surplus tasks (most to give
 first), ``v`` / ``g`` their V2I / G2A links.  A reply::
@@ -90,9 +90,10 @@ class Entry:
         return self.key.split(">")[0] if self.transfer else ""
 
     def row(self, n: int) -> str:
-        """Its line in the prompt: ``1 f1g+2 s2g-9`` / ``3 f1g p17``."""
+        """Its line in the prompt: ``1 f1g2 s2g9`` (f1's g link needs 2 cells, s2's g link
+        can give 9) / ``3 f1g p17`` — 10 and 8 tokens (no ``+``/``-``: one token each)."""
         if self.transfer:
-            return f"{n} {self.target}+{self.need} {self.source}-{self.give}"
+            return f"{n} {self.target}{self.need} {self.source}{self.give}"
         return f"{n} {self.target} p{self.power}"
 
     def clause(self) -> str:

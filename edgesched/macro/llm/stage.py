@@ -156,7 +156,7 @@ class LlmMacro:
                 log.info("macro.llm.calibration_restored", **{k: round(v * 1e3, 3) for k, v in est.items()})
                 return
             try:
-                probe = self.engine.tokenize("1 f1g+2 s2g-9\n2 f2v+3 s1v-5\n3 f1v+4 s1g-6\n4 f1g p17\nh +1 0 0\n")
+                probe = self.engine.tokenize("1 f1g2 s2g9\n2 f2v3 s1v5\n3 f1g p17\nh +1\n")
                 est = self.engine.calibrate(probe, n_decode=4).result()
                 self._calibrated = True
                 log.info("macro.llm.calibrated", **{k: round(v * 1e3, 3) for k, v in est.items()})
