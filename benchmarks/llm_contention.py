@@ -13,7 +13,9 @@
    after the slot (its wall time, complete or not).  ``@N`` after a case: the decision
    process at nice N; without it, at the systemd unit's ``Nice=`` (``systemd/edgesched.service``;
    as root the process renices itself, otherwise the neighbours run at +|Nice| instead, the
-   same CFS weight ratio).  The p50 / p99 of each case and its ratio to the idle case of the
+   same CFS weight ratio).  The measured process runs in its own session and, where the
+   kernel's autogroup is on, that session's nice is set to N too (``own_session``): with
+   autogroup a process's nice only counts inside its session, and each neighbour has its own.  The p50 / p99 of each case and its ratio to the idle case of the
    same priority in this run are printed.
 2. **Serve over the bus** — ``edgesched serve`` (the unit's Nice=) with the neighbours, the
    trace played at its real rate (one slot per second, ``replay --publish``): the share of
@@ -55,6 +57,44 @@ def unit_nice(path: Path = UNIT) -> int:
 
 def can_renice(n: int) -> bool:
     return n >= os.nice(0) or os.geteuid() == 0
+
+
+AUTOGROUP = Path("/proc/sys/kernel/sched_autogroup_enabled")
+
+
+def autogroup_on() -> bool:
+    try:
+        return AUTOGROUP.read_text().strip() == "1"
+    except OSError:
+        return False
+
+
+def own_session(nice: int):  # type: ignore[no-untyped-def]
+    """A ``preexec_fn``: the measured process in its own session at ``nice``.
+
+    With the kernel's autogroup on (``sched_autogroup_enabled = 1``), CFS first shares the CPU
+    between *sessions* (each ``setsid`` is a group, the neighbours are started in their own) and
+    a process's nice counts only inside its session: renicing the decision process alone then
+    changes nothing against the neighbours.  So the process gets its own session and that
+    session's nice too (``/proc/self/autogroup``, root only) — what systemd gives the unit: its
+    own cgroup (weighed against other services by ``CPUWeight=``), its threads at ``Nice=``."""
+    def pre() -> None:
+        os.setsid()
+        if nice and autogroup_on():
+            try:
+                Path("/proc/self/autogroup").write_text(str(nice))
+            except OSError:
+                pass
+    return pre
+
+
+def autogroup_nice(pid: int) -> int | None:
+    """The nice of process ``pid``'s autogroup (None without autogroup)."""
+    try:
+        m = re.search(r"nice (-?\d+)", Path(f"/proc/{pid}/autogroup").read_text())
+        return int(m.group(1)) if m else None
+    except OSError:
+        return None
 
 
 # ------------------------------------------------------------------ neighbours
@@ -144,6 +184,7 @@ def decision_worker(trace: str, slots: int, out_path: str, nice: int) -> int:
     summary = run_replay(trace, cfg, choice, seed=0, slots=slots, pipeline=pipe)
     res = {"calls": macro.calls, "replay_s": time.perf_counter() - t0, "process_cpu_s": time.process_time() - c0,
            "slots": summary["slots"], "macro_llm": summary.get("macro_llm"), "nice": os.nice(0),
+           "autogroup_nice": autogroup_nice(os.getpid()),
            "objective": summary.get("objective"), "success_rate": summary.get("success_rate")}
     macro.close()
     Path(out_path).write_text(json.dumps(res, default=float))
@@ -181,10 +222,11 @@ def run_decisions(case: str, trace: str, slots: int, tmp: Path, default_nice: in
     out = tmp / f"decisions-{case}.json"
     with Neighbours(kind, theirs, tmp):
         subprocess.run([sys.executable, __file__, "--decision-worker", trace, str(slots), str(out), str(own)],
-                       check=True, cwd=ROOT)
+                       check=True, cwd=ROOT, preexec_fn=own_session(own))
     res = json.loads(out.read_text())
     row = decision_row(case, res)
-    row.update({"neighbours": kind, "decision_nice": own, "neighbour_nice": theirs, "priority": nice})
+    row.update({"neighbours": kind, "decision_nice": own, "neighbour_nice": theirs, "priority": nice,
+                "autogroup_nice": res.get("autogroup_nice")})
     return {"row": row, "calls": res["calls"]}
 
 
@@ -205,6 +247,7 @@ def run_serve(case: str, trace: str, slots: int, tmp: Path, default_nice: int) -
         serve = subprocess.Popen([*pre, EXE, "serve", "--listen", ep, "--summary-json", str(d / "serve.json"),
                                   "--out", str(d / "served.mcap"), "--max-slots", str(slots), "--quiet"],
                                  env={**os.environ, "NOTIFY_SOCKET": addr}, stdin=subprocess.DEVNULL,
+                                 preexec_fn=own_session(own),
                                  stdout=open(d / "serve.out", "w"), stderr=open(d / "serve.err", "w"))
         try:
             wait_ready(sock, serve, 900.0, "serve")
