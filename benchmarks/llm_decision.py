@@ -2,7 +2,7 @@
 failing slots, and the speed of llama.cpp against this CPU's FLOP bound.
 
     python benchmarks/llm_decision.py [--trace traces/dense.mcap] [--slots N]
-        [--variants '|prefix_reuse="restore"|menu_size=3|n_threads=1,adaptive_threads=false']
+        [--variants '|prefix_reuse="restore"|menu_size=4|n_threads=1,adaptive_threads=false']
         [--json benchmarks/results/llm_decision.json] [--plot benchmarks/results/llm_decision.png]
 
 1. **In the pipeline** — the trace is replayed with every default (SOCP, DDPG, LP, LLM), so
@@ -190,7 +190,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trace", default="traces/dense.mcap")
     ap.add_argument("--slots", type=int, default=None)
-    ap.add_argument("--variants", default='|prefix_reuse="restore"|menu_size=3|n_threads=1,adaptive_threads=false',
+    ap.add_argument("--variants", default='|prefix_reuse="restore"|menu_size=4|n_threads=1,adaptive_threads=false',
                     help="'|'-separated [llm] overrides; the empty one is the default")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", default="benchmarks/results/llm_decision.json")
