@@ -11,7 +11,7 @@ from click.testing import CliRunner
 from edgesched.cli import main
 from edgesched.core.config import load
 from edgesched.eval.checks import fmt_loads, paper_checks
-from edgesched.eval.methods import METHODS
+from edgesched.eval.methods import METHODS, parse_methods
 from edgesched.eval.results import read_csv
 
 PAIR = "socp+static+lp+none,socp+static+maddpg+none"
@@ -98,3 +98,22 @@ def test_sensing_sentence_only_with_local_sensing():
                  if c["name"].startswith("SOCP beats MADQN"))
         assert ("socp.sensing = local" in c["why"]) is present
         assert "MADQN keeps the fleet at Σh = 490 m" in c["why"]
+
+
+def test_the_shipped_pipeline_is_judged_against_the_baselines_not_our_own_variant():
+    """heuristic-macro (ours) is not a baseline: the check passes when proposed and drl-resource beat
+    every baseline, whatever heuristic-macro does, and names the cell that misses."""
+    methods = parse_methods("proposed,drl-resource,heuristic-macro,madqn-traj,socp+uniform+lp+none")
+
+    def check(madqn_obj):
+        res = {"proposed": (0.9, 10.0), "drl-resource": (0.9, 10.5), "heuristic-macro": (0.95, 9.0),
+               "madqn-traj": (0.85, madqn_obj), "socp+uniform+lp+none": (0.88, 11.0)}
+        rows = [_row(m, 50.0, 1000, s, 0.5, 20, obj=o) for m, (s, o) in res.items()]
+        return next(c for c in paper_checks(rows, methods, [50.0], cfg=load())
+                    if "highest success and lowest objective" in c["name"])
+
+    ok = check(12.0)
+    assert ok["status"] == "pass" and "heuristic-macro" not in ok["others"] and "but heuristic-macro" in ok["name"]
+    bad = check(10.2)                      # madqn-traj beats drl-resource (10.5) on objective, not proposed (10.0)
+    assert bad["status"] == "fail"
+    assert "NOT MET: 50 Mb drl-resource" in bad["detail"] and "NOT MET: 50 Mb proposed" not in bad["detail"]

@@ -19,6 +19,7 @@ from edgesched.eval.methods import fmt_load
 from edgesched.eval.results import _mean, _overall, aggregate
 
 SHIPPED = ("proposed", "drl-resource")    # the shipped pipeline, with and without the LLM (issue 22)
+OURS = ("heuristic-macro",)               # our own variants of the shipped pipeline: not baselines
 SERVED_LOAD, SERVED_TARGET = 50.0, 0.78   # issue 22: served-bit share at 50 Mb ≥ 0.78
 
 
@@ -237,7 +238,7 @@ def paper_checks(rows: list[dict[str, Any]], methods: dict[str, StageChoice], lo
     # 6. issue 22: the shipped pipeline is best in its own box; learned resources earn their place;
     #    served-bit share; and the upper bound is above every cell
     shipped = [m for m in SHIPPED if m in methods]
-    others = [m for m in methods if m not in SHIPPED]
+    others = [m for m in methods if m not in SHIPPED and m not in OURS]
     if shipped and others:
         parts, ok, tested = [], True, []
         for L in loads:
@@ -251,11 +252,12 @@ def paper_checks(rows: list[dict[str, Any]], methods: dict[str, StageChoice], lo
                 sm, om = _mean(agg, m, L, "success_rate"), _mean(agg, m, L, "objective")
                 if sm is None or om is None:
                     continue
-                ok &= sm >= best_s[0] and om <= best_o[1]
-                parts.append(f"{fmt_load(L)} Mb {m}: success {sm:.4f} (best other {best_s[2]} {best_s[0]:.4f}), "
+                good = sm >= best_s[0] and om <= best_o[1]
+                ok &= good
+                parts.append(f"{'' if good else 'NOT MET: '}{fmt_load(L)} Mb {m}: success {sm:.4f} (best other {best_s[2]} {best_s[0]:.4f}), "
                              f"objective {om:.3f} (best other {best_o[2]} {best_o[1]:.3f})")
         checks.append({"name": f"{' and '.join(shipped)}: highest success and lowest objective at {fmt_loads(tested)} "
-                               f"against every other method run",
+                               f"against every baseline run (every other method but {', '.join(OURS)}, our own variant)",
                        "status": "pass" if ok and parts else "n/a" if not parts else "fail",
                        "detail": "; ".join(parts) or "no load with both", "others": others})
     pairs_u = [(a, b) for a, ca in methods.items() if ca.resources == "ddpg"
