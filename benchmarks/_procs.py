@@ -1,8 +1,10 @@
-"""Helpers the bus benchmarks share: a free loopback port, waiting for a process's systemd
-``READY=1`` on its notify socket, and percentile summaries."""
+"""Helpers the benchmarks share: a free loopback port, waiting for a process's systemd
+``READY=1`` on its notify socket, percentile summaries, and writing a table's rows as JSON."""
 
 from __future__ import annotations
 
+import json
+import os
 import socket
 import subprocess
 import sys
@@ -42,3 +44,12 @@ def pct(xs: list[float]) -> dict[str, float]:
     a = np.asarray(xs, float)
     return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)), "max": float(a.max()),
             "mean": float(a.mean()), "n": int(a.size)}
+
+
+def write_rows(path: str, rows: list[dict], note: str = "times under that contention") -> None:
+    """Print the load average, write ``{"rows", "loadavg", "command"}`` to ``path`` and say so."""
+    print(f"load average {os.getloadavg()[0]:.2f} ({note})")
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(json.dumps({"rows": rows, "loadavg": os.getloadavg(), "command": " ".join(sys.argv)},
+                                     indent=1) + "\n")
+    print(f"wrote {path}")

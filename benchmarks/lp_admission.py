@@ -16,13 +16,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
-import os
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
+from _procs import write_rows  # noqa: E402 (benchmarks/ is on sys.path)
 from lp import trace_problems  # benchmarks/lp.py (the script directory is on sys.path)
 
 from edgesched.core.config import load
@@ -87,11 +85,7 @@ def main() -> int:
     for r in rows:
         print(f"{r['load_mb']:>5g} {r['variant']:<22} {r['success_rate']:>8.4f} {r['objective']:>10.3f} "
               f"{r['cpu_p50_ms']:>7.2f}ms {r['cpu_p99_ms']:>7.2f}ms")
-    print(f"load average {os.getloadavg()[0]:.2f} (CPU times under that contention)")
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps({"rows": rows, "loadavg": os.getloadavg(), "command": " ".join(sys.argv)},
-                                          indent=1) + "\n")
-    print(f"wrote {args.json}")
+    write_rows(args.json, rows, "CPU times under that contention")
     return 0
 
 

@@ -20,13 +20,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
-import os
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
+from _procs import write_rows  # noqa: E402 (benchmarks/ is on sys.path)
 
 from edgesched.core.config import load
 from edgesched.core.contracts import OffloadProblem, ResourceInput
@@ -112,11 +110,7 @@ def main() -> int:
         print(f"{r['fleet']:>8} {r['load_mb']:>6g} {r['method']:<17} {r['success_rate']:>8.4f} {r['objective']:>10.2f} "
               f"{r['given_up_per_slot']:>8.1f} {r['surplus_per_slot']:>8.1f} {r['t_over_tmax_on_time']:>7.3f} "
               f"{r['cpu_p50_ms']:>7.1f}ms {r['cpu_p99_ms']:>7.1f}ms {r['wall_p99_ms']:>7.1f}ms")
-    print(f"load average {os.getloadavg()[0]:.2f} (times under that contention)")
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps({"rows": rows, "loadavg": os.getloadavg(), "command": " ".join(sys.argv)},
-                                          indent=1) + "\n")
-    print(f"wrote {args.json}")
+    write_rows(args.json, rows)
     return 0
 
 
