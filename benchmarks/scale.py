@@ -17,6 +17,9 @@ stage, p50 / p99 of the wall time and of the process CPU time (the LLM's two thr
   assignments — it builds the scene after the publication), slot (publish + scene: what one
   slot costs end to end).
 
+The stages are warmed first, as `serve` does before its first slot (the LLM: model loaded,
+prefix cache restored); before, the first slot's macro stage included the model's load.
+
 Also per fleet: the grid (time units T per slot), the LLM's calls / decisions / not-called
 reasons, peak RSS.  The exponent b of cost ∝ M^b is fitted per stage (least squares on
 log p50 over the fleets; U grows with M too, so it is the exponent along this fleet path).
@@ -69,6 +72,10 @@ def run_child(trace: str, slots: int, macro: str, out: str) -> None:
     choice = StageChoice(**{**stages.DEFAULTS, "macro": macro})
     opts = {"macro": {"mode": "replay"}} if macro == "llm" else {}
     pipe = stages.Pipeline(cfg, choice, seed=0, stage_options=opts)
+    for name in ("trajectory", "resources", "offload", "macro"):   # as `serve` does before its first slot
+        warm = getattr(getattr(pipe, name), "warmup", None)
+        if callable(warm):
+            warm()
     probe_ms: list[float] = []
     inner = feat.probe
 

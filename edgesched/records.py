@@ -53,12 +53,20 @@ def cell_list(row: np.ndarray) -> list[list[int]]:
 
 
 def cell_lists(cells: np.ndarray) -> tuple[list[list[list[int]]], list[list[list[int]]]]:
-    """``cell_list`` of every V2I and every G2A link of ``cells`` (M, 2, N_RB), in one pass."""
+    """``cell_list`` of every V2I and every G2A link of ``cells`` (M, 2, N_RB), in one pass:
+    the held cells in C order are grouped by link already, so each link's list is a slice of
+    one ``tolist()`` of the [rb, units] pairs."""
     m = cells.shape[0]
     out: tuple[list, list] = ([[] for _ in range(m)], [[] for _ in range(m)])
     vm, vl, r = np.nonzero(cells)
-    for i, li, rb, n in zip(vm.tolist(), vl.tolist(), r.tolist(), cells[vm, vl, r].tolist()):
-        out[li][i].append([rb, n])
+    if vm.size == 0:
+        return out
+    pairs = np.stack([r, cells[vm, vl, r]], axis=1).astype(np.int64).tolist()
+    link = vm * 2 + vl
+    starts = np.flatnonzero(np.r_[True, link[1:] != link[:-1]])
+    ends = np.r_[starts[1:], link.size]
+    for s0, e0, i, li in zip(starts.tolist(), ends.tolist(), vm[starts].tolist(), vl[starts].tolist()):
+        out[li][i] = pairs[s0:e0]
     return out
 
 

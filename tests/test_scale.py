@@ -240,3 +240,96 @@ def test_cell_lists_are_the_per_link_cell_lists():
     v2i, g2a = records.cell_lists(cells)
     assert v2i == [records.cell_list(cells[m, 0]) for m in range(30)]
     assert g2a == [records.cell_list(cells[m, 1]) for m in range(30)]
+
+
+# ------------------------------------------------------------------ queue estimate, late filling
+def test_backlog_at_is_the_latest_finish_of_the_parts_arrived_by_then():
+    from edgesched.offload.queue_estimate import backlog_at
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        n, k = int(rng.integers(1, 25)), int(rng.integers(1, 25))
+        a = np.round(rng.random(n), 2)                       # ties in the arrivals
+        f = a + rng.random(n)
+        t = np.concatenate([np.round(rng.random(k), 2), a[:2]])
+        want = np.array([f[a <= ti].max(initial=ti) for ti in t])
+        assert np.array_equal(backlog_at(a, f, t), want)
+
+
+def test_initial_queue_estimate_is_the_per_vehicle_mean_of_its_node_and_bucket():
+    from edgesched.offload.queue_estimate import BS_NODE, QueueEstimator
+    q = QueueEstimator(CFG)
+    rng = np.random.default_rng(12)
+    levels = q.levels
+    for node in (BS_NODE, 0, 2, 3):
+        for b in range(len(levels) - 1):                     # the last bucket: no history
+            q._hist[(node, b)].extend(rng.random(int(rng.integers(1, 9))).tolist())
+    size = rng.choice(np.r_[levels, 0.0], 200)
+    assoc = rng.integers(-1, 5, 200)                         # UAV 1 and 4: no history
+    got = q.initial(size, assoc)
+    bk = q.bucket(size)
+    for m in range(200):
+        assert got[m, 0] == q._mean(BS_NODE, int(bk[m]))
+        assert got[m, 1] == (q._mean(int(assoc[m]), int(bk[m])) if assoc[m] >= 0 else 0.0)
+
+
+def _plain_split(d: float, f_loc: float, spec: list) -> object:
+    """fill_late's own test of a completion time t (its closure, copied)."""
+    def split(t: float):
+        r = d - min(d, t * f_loc)
+        s = [0.0] * len(spec)
+        opts = []
+        for q, (lo, room, thru, speed, f_last) in enumerate(spec):
+            hi = min(room, t * thru, (t - f_last) * speed, d)
+            if lo <= hi:
+                opts.append((hi, q, lo))
+        if len(opts) == 2 and opts[1][0] > opts[0][0]:
+            opts.reverse()
+        for hi, q, lo in opts:
+            if r <= 1e-9:
+                break
+            s[q] = min(max(r, lo), hi)
+            r -= s[q]
+        return None if r > 1e-6 * d else (d - sum(s), s)
+    return split
+
+
+def test_guided_bisection_ends_where_the_plain_bisection_ends_and_rarely_tests():
+    from edgesched.offload.deadline import BISECTIONS, bisect_completion, late_threshold
+    rng = np.random.default_rng(13)
+    calls_guided = calls_plain = checked = 0
+    for _ in range(400):
+        d = float(rng.choice([2.5e5, 5e5, 1e6, 2e6]))
+        f_loc = float(rng.choice([0.0, 5e5, 1e6]))
+        spec = []
+        for _q in range(int(rng.integers(1, 3))):
+            rate, f = float(rng.uniform(2e3, 2e6)), float(rng.choice([5e6, 9e6]))
+            f_last = float(rng.choice([0.0, rng.uniform(0, 1.9)]))
+            a_last = float(rng.choice([0.0, rng.uniform(0, 1.5)]))
+            spec.append((rate * (a_last + 1e-6), float(rng.uniform(0, 9e6)), 1.0 / (1.0 / rate + 1.0 / f), f, f_last))
+        split = _plain_split(d, f_loc, spec)
+        t_hi = 2.0
+        if split(t_hi) is None:
+            continue
+        checked += 1
+        n = [0]
+
+        def counted(t, n=n, split=split):
+            n[0] += 1
+            return split(t)
+        lo_t, hi_t = 0.0, t_hi                                # the plain bisection
+        for _ in range(BISECTIONS):
+            mid = 0.5 * (lo_t + hi_t)
+            if split(mid) is None:
+                lo_t = mid
+            else:
+                hi_t = mid
+        calls_plain += BISECTIONS + 1
+        t0 = late_threshold(d, f_loc, spec, t_hi)
+        assert t0 is not None and abs(t0 - hi_t) <= t_hi / 2 ** BISECTIONS
+        got, res = bisect_completion(counted, t_hi, t0)
+        assert got == hi_t and res == split(hi_t)
+        calls_guided += n[0]
+        assert bisect_completion(split, t_hi, None)[0] == hi_t            # no closed form: the plain one
+        assert bisect_completion(split, t_hi, hi_t + 0.3)[0] == hi_t      # a wrong one: checked, redone
+    assert checked > 150
+    assert calls_guided < 0.2 * calls_plain

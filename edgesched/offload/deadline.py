@@ -41,7 +41,7 @@ from __future__ import annotations
 import heapq
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any, Callable, Sequence
 
 import highspy
 import numpy as np
@@ -390,15 +390,12 @@ def fill_late(prob: OffloadProblem, b: Branches, plan: Plan, candidates: np.ndar
         hi_t = tmax + dt
         if split(hi_t) is None:
             continue
-        lo_t = 0.0
-        for _ in range(BISECTIONS):
-            mid = 0.5 * (lo_t + hi_t)
-            if split(mid) is None:
-                lo_t = mid
-            else:
-                hi_t = mid
-        t_star = hi_t
-        local, s = split(t_star)  # type: ignore[misc]
+        try:
+            t0 = late_threshold(d, f_loc, spec, hi_t)
+        except ZeroDivisionError:
+            t0 = None
+        t_star, res = bisect_completion(split, hi_t, t0)
+        local, s = res
         local = max(local, 0.0)
         energy = local * e_bit[0]
         for (_, col, rate, _, pw), sk in zip(links, s):
@@ -422,6 +419,74 @@ def fill_late(prob: OffloadProblem, b: Branches, plan: Plan, candidates: np.ndar
     if not changed:
         return plan
     return Plan(gamma, gone, t_pred, execute(prob, gamma, gone, cfg), plan.source + "+late")
+
+
+def late_threshold(d: float, f_loc: float, spec: Sequence[tuple[float, float, float, float, float]],
+                   t_hi: float) -> float | None:
+    """The earliest completion T* of a late-filled task in closed form, up to rounding: the
+    bits finished by t, t·f_loc locally (at most d) plus Σ hi_q(t) over the links usable at t
+    (hi_q = min(room, t·thru, (t − f_last)·speed, d), usable when ≥ the link's least part lo),
+    are piecewise linear and nondecreasing in t; the first t where they reach d (1 − 1e-6) is
+    found on the segment between breakpoints.  None when it is not in (0, t_hi]."""
+    pts = [0.0, t_hi]
+    if f_loc > 0:
+        pts.append(d / f_loc)
+    for lo, room, thru, speed, f_last in spec:
+        pts += [room / thru, d / thru, f_last, f_last + room / speed, f_last + d / speed,
+                max(lo / thru, f_last + lo / speed)]
+        if speed > thru:
+            pts.append(speed * f_last / (speed - thru))
+    pts = sorted({t for t in pts if 0.0 <= t <= t_hi})
+    thr = 1e-6 * d
+
+    def gap(t: float, ref: float) -> tuple[float, float]:
+        """(bits still missing at t, their slope) with the pieces active at ``ref``."""
+        g, slope = d - min(d, t * f_loc), (-f_loc if ref * f_loc < d else 0.0)
+        for lo, room, thru, speed, f_last in spec:
+            caps = (room, ref * thru, (ref - f_last) * speed, d)
+            hi = min(caps)
+            if lo <= hi:
+                k = caps.index(hi)
+                g -= (room, t * thru, (t - f_last) * speed, d)[k]
+                slope -= (0.0, thru, speed, 0.0)[k]
+        return g, slope
+
+    for a, b in zip(pts, pts[1:]):          # each segment's pieces are those at its midpoint
+        m = 0.5 * (a + b)
+        g, slope = gap(m, m)
+        if g + slope * (a - m) <= thr:       # right after a (a link usable from a on)
+            return a
+        if g + slope * (b - m) <= thr:
+            return min(max(m + (thr - g) / slope, a), b)
+    return None
+
+
+LATE_EXACT_S = 1e-9   # s: the late filling's bisection calls the exact test this near the closed form (≈ 1e-14 s accurate)
+
+
+def bisect_completion(split: Callable[[float], Any], t_hi: float, t0: float | None) -> tuple[float, Any]:
+    """The bisection of ``fill_late`` (BISECTIONS halvings of (0, t_hi], ``split(t)`` None when
+    t is too early), with the test decided by the closed form ``t0`` wherever the midpoint is
+    farther than LATE_EXACT_S from it and by ``split`` itself near it.  The bracket it ends on is
+    checked with ``split`` (the later end feasible, the earlier end not); as the halvings tile
+    (0, t_hi], a monotone test has one such bracket, so the answer is the plain bisection's —
+    which runs instead if the check fails.  (t*, split(t*))."""
+    for guided in (t0 is not None, False):
+        lo_t, hi_t = 0.0, t_hi
+        for _ in range(BISECTIONS):
+            mid = 0.5 * (lo_t + hi_t)
+            if guided and abs(mid - t0) > LATE_EXACT_S:    # type: ignore[operator]
+                early = mid < t0                            # type: ignore[operator]
+            else:
+                early = split(mid) is None
+            if early:
+                lo_t = mid
+            else:
+                hi_t = mid
+        res = split(hi_t)
+        if not guided or (res is not None and (lo_t == 0.0 or split(lo_t) is None)):
+            return hi_t, res
+    raise AssertionError("unreachable")
 
 
 def integral_point(rel: Relaxed, x: np.ndarray, kept: np.ndarray) -> np.ndarray:

@@ -24,6 +24,17 @@ from edgesched.model.queues import EPS_GAMMA, queue_delays
 BS_NODE = -1
 
 
+def backlog_at(arrival: np.ndarray, finish: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(len(t),) max(t_i, the latest finish of the parts that arrived by t_i): when a part
+    arriving at t_i would start at a FIFO node (sorted arrivals, running max, one search)."""
+    order = np.argsort(arrival, kind="stable")
+    a = arrival[order]
+    run = np.maximum.accumulate(finish[order])
+    k = np.searchsorted(a, t, side="right")                 # parts with a_j <= t_i
+    busy = np.where(k > 0, run[np.maximum(k - 1, 0)], -np.inf)
+    return np.maximum(busy, t)
+
+
 class QueueEstimator:
     def __init__(self, cfg: Config) -> None:
         self.levels = np.asarray(sorted(cfg.tasks.sizes_mb), float)
@@ -38,13 +49,18 @@ class QueueEstimator:
         return float(np.mean(h)) if h else 0.0
 
     def initial(self, size_mb: np.ndarray, assoc: np.ndarray) -> np.ndarray:
-        """(M, 2) Q̄ in link order [V2I → BS, G2A → UAV] (iteration 0)."""
+        """(M, 2) Q̄ in link order [V2I → BS, G2A → UAV] (iteration 0).  One mean per
+        (node, bucket) of the history, looked up for every vehicle."""
         b = self.bucket(size_mb)
+        assoc = np.asarray(assoc)
         q = np.zeros((len(size_mb), 2))
-        for m in range(len(size_mb)):
-            q[m, V2I] = self._mean(BS_NODE, int(b[m]))
-            if assoc[m] >= 0:
-                q[m, G2A] = self._mean(int(assoc[m]), int(b[m]))
+        nb = len(self.levels)
+        q[:, V2I] = np.array([self._mean(BS_NODE, k) for k in range(nb)])[b] if len(b) else 0.0
+        has = np.flatnonzero(assoc >= 0)
+        if has.size:
+            nodes = np.unique(assoc[has])
+            table = np.array([[self._mean(int(u), k) for k in range(nb)] for u in nodes.tolist()])
+            q[has, G2A] = table[np.searchsorted(nodes, assoc[has]), b[has]]
         return q
 
     @staticmethod
@@ -66,9 +82,7 @@ class QueueEstimator:
                 if free.size == 0 or not mine.any():
                     continue
                 t = bits[free] / rate[free]                       # the whole task's arrival there
-                a, f = arr[mine], finish[mine]
-                busy = np.array([f[a <= ti].max(initial=ti) for ti in t])
-                q[free, col] = np.maximum(0.0, busy - t)
+                q[free, col] = np.maximum(0.0, backlog_at(arr[mine], finish[mine], t) - t)
         return q
 
     def record(self, size_mb: np.ndarray, assoc: np.ndarray, gamma: np.ndarray, outcome: Outcome) -> None:
