@@ -18,7 +18,9 @@ stage, p50 / p99 of the wall time and of the process CPU time (the LLM's two thr
   slot costs end to end).
 
 The stages are warmed first, as `serve` does before its first slot (the LLM: model loaded,
-prefix cache restored); before, the first slot's macro stage included the model's load.
+prefix cache restored); before, the first slot's macro stage included the model's load.  As
+in `serve` (``pipeline.gc = between_slots``), Python's collector is frozen after the warm-up,
+paused during the timed slot and run after it (``gc after``, not part of the slot).
 
 Also per fleet: the grid (time units T per slot), the LLM's calls / decisions / not-called
 reasons, peak RSS.  The exponent b of cost ∝ M^b is fitted per stage (least squares on
@@ -61,6 +63,7 @@ def run_child(trace: str, slots: int, macro: str, out: str) -> None:
     """One fleet: replay ``trace`` through the default pipeline, timing every stage."""
     from edgesched import pipeline as stages
     from edgesched import records
+    from edgesched.core import heap
     from edgesched.core.config import load
     from edgesched.core.contracts import StageChoice
     from edgesched.io.schemas import InputError, dumps
@@ -76,6 +79,8 @@ def run_child(trace: str, slots: int, macro: str, out: str) -> None:
         warm = getattr(getattr(pipe, name), "warmup", None)
         if callable(warm):
             warm()
+    heap.freeze(cfg.pipeline.gc)          # as serve: frozen after the warm-up, paused in the slot, run after it
+    gc_ms: list[float] = []
     probe_ms: list[float] = []
     inner = feat.probe
 
@@ -116,14 +121,15 @@ def run_child(trace: str, slots: int, macro: str, out: str) -> None:
         if done >= slots:
             break
         slot_cpu.clear()
-        c0, t0 = time.process_time(), time.perf_counter()
-        res = pipe.run_slot(inp)
-        a_bytes, m_bytes = dumps(res.assignments), dumps(res.metrics)
-        c1, t1 = time.process_time(), time.perf_counter()
-        sc = build_scene(frame_from_input(inp, starts.next(positions(inp.uavs.ids, inp.uavs.pos), res.assignments)),
-                         res.assignments, res.metrics, cfg)
-        sc.payloads()
-        c2, t2 = time.process_time(), time.perf_counter()
+        with heap.paused(cfg.pipeline.gc):
+            c0, t0 = time.process_time(), time.perf_counter()
+            res = pipe.run_slot(inp)
+            a_bytes, m_bytes = dumps(res.assignments), dumps(res.metrics)
+            c1, t1 = time.process_time(), time.perf_counter()
+            sc = build_scene(frame_from_input(inp, starts.next(positions(inp.uavs.ids, inp.uavs.pos), res.assignments)),
+                             res.assignments, res.metrics, cfg)
+            sc.payloads()
+            c2, t2 = time.process_time(), time.perf_counter()
         # the records again, alone (run_slot built them once, untimed): assignments + metrics + JSON
         r0, rc0 = time.perf_counter(), time.process_time()
         rec = records.assignments(inp, res.trajectory, res.uav_pos, res.links, res.final.alloc, res.final.solution,
@@ -136,6 +142,8 @@ def run_child(trace: str, slots: int, macro: str, out: str) -> None:
                               alloc=res.final.alloc, solution=res.final.solution)
         dumps(rec), dumps(met)
         r1, rc1 = time.perf_counter(), time.process_time()
+        del rec, met, sc
+        gc_ms.append(heap.collect(cfg.pipeline.gc))
         tm = res.timings_ms
         for s in ("trajectory", "links", "resources", "lp", "macro"):
             wall[s].append(float(tm.get(s, 0.0)))
@@ -165,7 +173,7 @@ def run_child(trace: str, slots: int, macro: str, out: str) -> None:
         close()
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     Path(out).write_text(json.dumps({"wall_ms": wall, "cpu_ms": cpu, "grid_time_units": grid, "llm": llm,
-                                     "vehicles": vehicles, "peak_rss_mb": rss_mb}))
+                                     "vehicles": vehicles, "peak_rss_mb": rss_mb, "gc_ms": gc_ms}))
 
 
 # ---------------------------------------------------------------------------------- parent
@@ -197,7 +205,8 @@ def summarise(raw: dict[str, Any]) -> dict[str, Any]:
             "llm": {"slots": len(llm), "called": sum(r["called"] for r in llm),
                     "decided_by_llm": sum(r["decided_by"] == "llm" for r in llm),
                     "kept": sum(r["kept"] for r in llm), "not_called": not_called},
-            "record_bytes_p50": pct([r["bytes"] for r in llm], 50), "peak_rss_mb": raw["peak_rss_mb"]}
+            "record_bytes_p50": pct([r["bytes"] for r in llm], 50), "peak_rss_mb": raw["peak_rss_mb"],
+            "gc_after_slot_ms": {"p50": pct(raw.get("gc_ms", []), 50), "max": max(raw.get("gc_ms", []), default=0.0)}}
 
 
 def plot(result: dict[str, Any], png: str) -> None:
@@ -295,6 +304,8 @@ def main() -> int:
     decided = [f"{f['llm']['decided_by_llm']}/{f['llm']['slots']} by LLM" for f in out_fleets]
     print(f"{'macro':<11}" + "".join(f"{d:>30}" for d in decided))
     print(f"{'peak RSS':<11}" + "".join(f"{f['peak_rss_mb']:>27.0f} MB" for f in out_fleets))
+    print(f"{'gc after':<11}" + "".join(f"{f['gc_after_slot_ms']['p50']:>14.1f} / {f['gc_after_slot_ms']['max']:6.1f} ms"
+                                        for f in out_fleets) + "   (p50 / max, after the slot: pipeline.gc)")
     for f in out_fleets:
         if f["llm"]["not_called"]:
             print(f"  {f['vehicles']}/{f['uavs']}: LLM not called {f['llm']['not_called']}")

@@ -59,6 +59,7 @@ from edgesched import __version__
 from edgesched.apps.assembler import ReadySlot, SlotAssembler, check_ids  # noqa: F401 - check_ids re-exported
 from edgesched.apps.guard import BoundedQueues, RateLimitedLog
 from edgesched.apps.system import configure_logging, sd_notify, watchdog_interval_s
+from edgesched.core import heap
 from edgesched.core.config import Config, config_hash
 from edgesched.core.contracts import StageChoice
 from edgesched.core.types import SlotInput
@@ -147,6 +148,7 @@ class Daemon:
         self.t_start = time.monotonic()
         self.slots_served = 0
         self.late_slots = 0                # published after bus.publish_deadline_ms
+        self.gc_ms_max = 0.0               # pipeline.gc: the longest collection after a publication
         self.slot_failures = 0
         self.dropped_at_stop = 0
         self.last_slot: dict[str, Any] | None = None
@@ -276,6 +278,7 @@ class Daemon:
                 "last_served": a.last_run, "slot_jumps": a.jumps, "commands_clamped": self.commands_clamped,
                 "queued": {k: n for k, (n, _) in self.queues.sizes().items()},
                 "checkpoint": dict(self.checkpoint_info), "start_rollbacks": self.rollbacks,
+                "gc": {"mode": self.cfg.pipeline.gc, "collect_ms_max": round(self.gc_ms_max, 3)},
             }
 
     # ---------------------------------------------------------------- signals
@@ -310,6 +313,7 @@ class Daemon:
                 t1 = time.perf_counter()
                 warm()
                 self.log.info("warmup", stage=name, ms=round((time.perf_counter() - t1) * 1e3, 1))
+        heap.freeze(self.cfg.pipeline.gc)         # what the stages keep: never traversed again (core/heap.py)
         self.log.info("pipeline_ready", stages=self.choice.as_dict(), ms=round((time.perf_counter() - t0) * 1e3, 1))
         self.model = model_info(p, self.cfg)
 
@@ -583,6 +587,9 @@ class Daemon:
                     self._not_run.extend(ready[k:])
                     break
                 self._run_one(rs, pubs, writer)
+                gc_ms = heap.collect(self.cfg.pipeline.gc)      # after the publication (core/heap.py)
+                with self.lock:
+                    self.gc_ms_max = max(self.gc_ms_max, gc_ms)
                 last_activity = time.monotonic()
                 if wd is not None and time.monotonic() - last_wd >= wd:
                     sd_notify("WATCHDOG=1", self.env)
@@ -619,7 +626,7 @@ class Daemon:
         inp = rs.inp
         t_start = time.monotonic()
         t_recv = rs.first if rs.received is None else min(rs.received, rs.first)
-        with structlog.contextvars.bound_contextvars(slot=int(inp.slot)):
+        with structlog.contextvars.bound_contextvars(slot=int(inp.slot)), heap.paused(self.cfg.pipeline.gc):
             try:
                 # due from when its first part was received: a backlog (a restart's warm-up) catches up
                 due = t_recv + (self.cfg.bus.publish_deadline_ms - self.cfg.bus.macro_reserve_ms) / 1e3

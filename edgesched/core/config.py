@@ -372,6 +372,11 @@ class PipelineConfig:
                             "(final = best): every proper subset of a plan of ≤ this many actions (2^n − 2 solves), "
                             "the prefixes of a longer one; 0 = only the whole plan", "",
                             "final = best: plans up to this length have all their subsets tried", hi=8)
+    gc: str = c("between_slots", IMPL + " (issue 24): a full collection took 120–150 ms inside the slot once every "
+                "one to three slots at 2,000–5,000 vehicles; frozen after the warm-up and run after each publication it "
+                "takes 5–10 ms (edgesched/core/heap.py, benchmarks/scale.py)", "",
+                "serve: between_slots — Python's cyclic collector frozen after the warm-up, paused during each slot and "
+                "run after its publication; auto — Python's default", hashed=False)
 
 
 @dataclass(frozen=True)
@@ -1026,6 +1031,7 @@ def validate(cfg: Config) -> None:
         (cfg.lp.admission in ("reweighted", "milp", "both"), "lp.admission must be 'reweighted', 'milp' or 'both'"),
         (cfg.compute.overflow in ("drop", "queue"), "compute.overflow must be 'drop' or 'queue'"),
         (cfg.pipeline.final in ("lp2", "best"), "pipeline.final must be 'lp2' or 'best'"),
+        (cfg.pipeline.gc in ("between_slots", "auto"), "pipeline.gc must be 'between_slots' or 'auto'"),
         (cfg.pipeline.best_by in ("auto", "objective", "successes"),
          "pipeline.best_by must be 'auto', 'objective' or 'successes'"),
         (cfg.flight.model in ("rotary-wing", "paper"), "flight.model must be 'rotary-wing' or 'paper'"),
