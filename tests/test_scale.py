@@ -272,29 +272,8 @@ def test_initial_queue_estimate_is_the_per_vehicle_mean_of_its_node_and_bucket()
         assert got[m, 1] == (q._mean(int(assoc[m]), int(bk[m])) if assoc[m] >= 0 else 0.0)
 
 
-def _plain_split(d: float, f_loc: float, spec: list) -> object:
-    """fill_late's own test of a completion time t (its closure, copied)."""
-    def split(t: float):
-        r = d - min(d, t * f_loc)
-        s = [0.0] * len(spec)
-        opts = []
-        for q, (lo, room, thru, speed, f_last) in enumerate(spec):
-            hi = min(room, t * thru, (t - f_last) * speed, d)
-            if lo <= hi:
-                opts.append((hi, q, lo))
-        if len(opts) == 2 and opts[1][0] > opts[0][0]:
-            opts.reverse()
-        for hi, q, lo in opts:
-            if r <= 1e-9:
-                break
-            s[q] = min(max(r, lo), hi)
-            r -= s[q]
-        return None if r > 1e-6 * d else (d - sum(s), s)
-    return split
-
-
 def test_guided_bisection_ends_where_the_plain_bisection_ends_and_rarely_tests():
-    from edgesched.offload.deadline import BISECTIONS, bisect_completion, late_threshold
+    from edgesched.offload.deadline import BISECTIONS, bisect_completion, late_split, late_threshold
     rng = np.random.default_rng(13)
     calls_guided = calls_plain = checked = 0
     for _ in range(400):
@@ -306,7 +285,8 @@ def test_guided_bisection_ends_where_the_plain_bisection_ends_and_rarely_tests()
             f_last = float(rng.choice([0.0, rng.uniform(0, 1.9)]))
             a_last = float(rng.choice([0.0, rng.uniform(0, 1.5)]))
             spec.append((rate * (a_last + 1e-6), float(rng.uniform(0, 9e6)), 1.0 / (1.0 / rate + 1.0 / f), f, f_last))
-        split = _plain_split(d, f_loc, spec)
+        def split(t, d=d, f_loc=f_loc, spec=spec):
+            return late_split(t, d, f_loc, spec)
         t_hi = 2.0
         if split(t_hi) is None:
             continue

@@ -367,25 +367,8 @@ def fill_late(prob: OffloadProblem, b: Branches, plan: Plan, candidates: np.ndar
         spec = [(rate * (a_last + ORDER_GAP_S), room, 1.0 / (1.0 / rate + cyc / f), f / cyc, f_last)
                 for (_, _, rate, f, _), (a_last, f_last, room) in zip(links, st)]
 
-        def split(t: float) -> tuple[float, list[float]] | None:
-            """Bits per link for completion by t (local first, then the links by room), or None."""
-            r = d - min(d, t * f_loc)
-            s = [0.0] * len(spec)
-            opts = []
-            for q, (lo, room, thru, speed, f_last) in enumerate(spec):
-                hi = min(room, t * thru, (t - f_last) * speed, d)
-                if lo <= hi:
-                    opts.append((hi, q, lo))
-            if len(opts) == 2 and opts[1][0] > opts[0][0]:
-                opts.reverse()
-            for hi, q, lo in opts:
-                if r <= 1e-9:
-                    break
-                s[q] = min(max(r, lo), hi)
-                r -= s[q]
-            if r > 1e-6 * d:
-                return None
-            return d - sum(s), s
+        def split(t: float, d: float = d, spec: list = spec) -> tuple[float, list[float]] | None:
+            return late_split(t, d, f_loc, spec)
 
         hi_t = tmax + dt
         if split(hi_t) is None:
@@ -419,6 +402,30 @@ def fill_late(prob: OffloadProblem, b: Branches, plan: Plan, candidates: np.ndar
     if not changed:
         return plan
     return Plan(gamma, gone, t_pred, execute(prob, gamma, gone, cfg), plan.source + "+late")
+
+
+def late_split(t: float, d: float, f_loc: float, spec: Sequence[tuple[float, float, float, float, float]]
+               ) -> tuple[float, list[float]] | None:
+    """``fill_late``'s test of a completion time t for a task of d bits: (local bits, bits per
+    link) finishing by t — local first, then the links by the most each can take (``spec``:
+    per link its least part lo, room, throughput, node speed, node's last finish) — or None."""
+    r = d - min(d, t * f_loc)
+    s = [0.0] * len(spec)
+    opts = []
+    for q, (lo, room, thru, speed, f_last) in enumerate(spec):
+        hi = min(room, t * thru, (t - f_last) * speed, d)
+        if lo <= hi:
+            opts.append((hi, q, lo))
+    if len(opts) == 2 and opts[1][0] > opts[0][0]:
+        opts.reverse()
+    for hi, q, lo in opts:
+        if r <= 1e-9:
+            break
+        s[q] = min(max(r, lo), hi)
+        r -= s[q]
+    if r > 1e-6 * d:
+        return None
+    return d - sum(s), s
 
 
 def late_threshold(d: float, f_loc: float, spec: Sequence[tuple[float, float, float, float, float]],
