@@ -143,8 +143,8 @@ def build_relaxed(b: Branches, cfg: Config, key_i: np.ndarray, key_u: np.ndarray
     w = np.where(is_bs, b.w_i[part], b.w_u[part])
     rows = Rows()
     one = np.ones(n)
-    rows.add(np.stack([GO, GU, GI, Z], 1), np.stack([one, one, one, -one], 1), 0.0, 0.0)       # Σγ = z
-    rows.add(np.stack([GO, T], 1), np.stack([b.w_o, -one], 1), -np.inf, 0.0)                  # T ≥ T^o
+    rows.add((GO, GU, GI, Z), (one, one, one, -one), 0.0, 0.0)       # Σγ = z
+    rows.add((GO, T), (b.w_o, -one), -np.inf, 0.0)                  # T ≥ T^o
     cap_bs, cap_u = capacity_mb(cfg)
     scale = 1e-6
     u = np.flatnonzero(b.use_u)
@@ -154,10 +154,10 @@ def build_relaxed(b: Branches, cfg: Config, key_i: np.ndarray, key_u: np.ndarray
     if i.size:
         rows.add_sums([i], GI, b.d * scale, cap_bs)
     ok = np.ones(k)
-    rows.add(np.stack([G, F], 1), np.stack([tx + w, -ok], 1), -np.inf, 0.0)                   # F ≥ a + w
+    rows.add((G, F), (tx + w, -ok), -np.inf, 0.0)                   # F ≥ a + w
     j = np.flatnonzero(~first)
-    rows.add(np.stack([G[j], F[j - 1], F[j]], 1), np.stack([w[j], ok[j], -ok[j]], 1), -np.inf, 0.0)  # F ≥ F_prev + w
-    rows.add(np.stack([F, T[part]], 1), np.stack([ok, -ok], 1), -np.inf, 0.0)                # T ≥ F
+    rows.add((G[j], F[j - 1], F[j]), (w[j], ok[j], -ok[j]), -np.inf, 0.0)  # F ≥ F_prev + w
+    rows.add((F, T[part]), (ok, -ok), -np.inf, 0.0)                # T ≥ F
 
     lower = np.zeros(5 * n + k)
     upper = np.concatenate([np.ones(n), b.use_u.astype(float), b.use_i.astype(float), b.tmax,     # T ≤ T_max
@@ -639,7 +639,7 @@ class DeadlineFirst:
         g = gamma[bs.act]
         arr_i, arr_u = arrivals(bs, g)
         orders = service_orders(bs, arr_i, arr_u, g[:, BS] > EPS_SENT, g[:, UAV] > EPS_SENT)
-        lp = build_fifo_lp(sub, orders, cfg)
+        lp = build_fifo_lp(sub, orders, cfg, bs)
         n = lp.n
         hard = kept_global[bs.act]
         lp.col_upper[4 * n:5 * n][hard] = 0.0

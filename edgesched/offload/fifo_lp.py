@@ -51,18 +51,28 @@ class Rows:
     hi: list = field(default_factory=list)
     n: int = 0
 
-    def add(self, cols: np.ndarray, vals: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
-        """``cols``/``vals`` (rows, k): k entries per row (zero values are dropped)."""
-        cols, vals = np.atleast_2d(cols), np.atleast_2d(vals)
-        k_rows = cols.shape[0]
-        if k_rows == 0:
-            return
-        rid = np.repeat(np.arange(self.n, self.n + k_rows), cols.shape[1])
-        self.r.append(rid)
-        self.c.append(cols.ravel())
-        self.v.append(vals.ravel())
-        self.lo.append(np.broadcast_to(lo, (k_rows,)).astype(float))
-        self.hi.append(np.broadcast_to(hi, (k_rows,)).astype(float))
+    def add(self, cols, vals, lo, hi) -> None:
+        """``cols``/``vals``: (rows, k) arrays, or k 1-D arrays (one per entry of a row; no
+        ``np.stack`` needed): k entries per row (zero values are dropped)."""
+        if isinstance(cols, (list, tuple)):
+            k_rows = int(cols[0].size)
+            if k_rows == 0:
+                return
+            c = np.empty((k_rows, len(cols)), np.int64)
+            v = np.empty((k_rows, len(vals)))
+            for j, (cj, vj) in enumerate(zip(cols, vals)):
+                c[:, j] = cj
+                v[:, j] = vj
+        else:
+            c, v = np.atleast_2d(cols), np.atleast_2d(vals)
+            k_rows = c.shape[0]
+            if k_rows == 0:
+                return
+        self.r.append(np.repeat(np.arange(self.n, self.n + k_rows), c.shape[1]))
+        self.c.append(c.ravel())
+        self.v.append(v.ravel())
+        self.lo.append(_row_bound(lo, k_rows))
+        self.hi.append(_row_bound(hi, k_rows))
         self.n += k_rows
 
     def add_sums(self, groups: list[np.ndarray], cols: np.ndarray, vals: np.ndarray, hi: float) -> None:
@@ -76,14 +86,24 @@ class Rows:
             self.n += 1
 
     def csr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        r, c, v = (np.concatenate(x) if x else np.zeros(0) for x in (self.r, self.c, self.v))
+        """(start, index, value, lower, upper).  The blocks are appended row after row, so the COO
+        entries are already in row order (each row's entries in the order given)."""
+        if not self.r:
+            z = np.zeros(0)
+            return np.zeros(self.n + 1, np.int32), z.astype(np.int32), z, z, z
+        r, c, v = np.concatenate(self.r), np.concatenate(self.c), np.concatenate(self.v)
         keep = v != 0
-        r, c, v = r[keep].astype(np.int64), c[keep].astype(np.int32), v[keep].astype(float)
-        order = np.argsort(r, kind="stable")
+        if not keep.all():
+            r, c, v = r[keep], c[keep], v[keep]
         start = np.zeros(self.n + 1, np.int32)
         np.cumsum(np.bincount(r, minlength=self.n), out=start[1:])
-        return (start, c[order], v[order], np.concatenate(self.lo) if self.lo else np.zeros(0),
-                np.concatenate(self.hi) if self.hi else np.zeros(0))
+        return (start, c.astype(np.int32), v.astype(float), np.concatenate(self.lo), np.concatenate(self.hi))
+
+
+def _row_bound(x, k: int) -> np.ndarray:
+    if np.ndim(x) == 0:
+        return np.full(k, float(x))
+    return np.asarray(x, float).reshape(k)
 
 
 @dataclass(frozen=True)
@@ -149,9 +169,9 @@ def branches(prob: OffloadProblem, cfg: Config) -> Branches:
 def _common_rows(b: Branches, rows: Rows, cfg: Config, GO, GU, GI, T, XI) -> None:
     n = b.act.size
     one = np.ones(n)
-    rows.add(np.stack([GO, GU, GI], 1), np.stack([one, one, one], 1), one, one)            # con_alloc
-    rows.add(np.stack([GO, T], 1), np.stack([b.w_o, -one], 1), -np.inf, 0.0)             # con_local_time
-    rows.add(np.stack([T, XI], 1), np.stack([one, -one], 1), -np.inf, b.tmax)            # con_deadline
+    rows.add((GO, GU, GI), (one, one, one), one, one)            # con_alloc
+    rows.add((GO, T), (b.w_o, -one), -np.inf, 0.0)             # con_local_time
+    rows.add((T, XI), (one, -one), -np.inf, b.tmax)            # con_deadline
     cp = cfg.compute
     scale = 1e-6                                            # capacity rows in Mb (conditioning)
     per_slot = cfg.lp.capacity_factor * cfg.fleet.slot_s / cp.cycles_per_bit * scale * (1.0 - CAP_SHRINK)
@@ -186,12 +206,14 @@ def service_orders(b: Branches, arr_i: np.ndarray, arr_u: np.ndarray, used_i: np
 ORDER_GAP_S = 1e-6     # consecutive parts of a node's order arrive at least this far apart (no float ties)
 
 
-def build_fifo_lp(prob: OffloadProblem, orders: tuple[np.ndarray, list[np.ndarray]], cfg: Config) -> LpModel:
+def build_fifo_lp(prob: OffloadProblem, orders: tuple[np.ndarray, list[np.ndarray]], cfg: Config,
+                  b: Branches | None = None) -> LpModel:
     """``lp.queue_term = fifo`` for the service ``orders`` (active-vehicle positions) of the
     parts that are sent: the FIFO finish times of eqs. 21–22 as epigraph rows, the order kept by
     a_{π_{j−1}} + ORDER_GAP_S ≤ a_{π_j}; a vehicle not in a node's order sends nothing there.
-    For a feasible point the LP's completion times are the executed FIFO times exactly."""
-    b = branches(prob, cfg)
+    For a feasible point the LP's completion times are the executed FIFO times exactly.  ``b``:
+    ``branches(prob, cfg)`` when the caller has it."""
+    b = branches(prob, cfg) if b is None else b
     n = b.act.size
     GO, GU, GI, T, XI = (np.arange(n) + k * n for k in range(5))
     bs_order, uav_orders = orders
@@ -208,11 +230,11 @@ def build_fifo_lp(prob: OffloadProblem, orders: tuple[np.ndarray, list[np.ndarra
     tx = np.where(is_bs, b.tx_i[order], b.tx_u[order])
     w = np.where(is_bs, b.w_i[order], b.w_u[order])
     one = np.ones(k)
-    rows.add(np.stack([G, F], 1), np.stack([tx + w, -one], 1), -np.inf, 0.0)                         # F ≥ a + w
+    rows.add((G, F), (tx + w, -one), -np.inf, 0.0)                         # F ≥ a + w
     j = np.flatnonzero(~first)
-    rows.add(np.stack([G[j], F[j - 1], F[j]], 1), np.stack([w[j], one[j], -one[j]], 1), -np.inf, 0.0)  # F_j ≥ F_{j−1} + w_j
-    rows.add(np.stack([G[j - 1], G[j]], 1), np.stack([tx[j - 1], -tx[j]], 1), -np.inf, -ORDER_GAP_S)  # a_{j−1} + gap ≤ a_j
-    rows.add(np.stack([F, T[order]], 1), np.stack([one, -one], 1), -np.inf, 0.0)                     # T_m ≥ F_m
+    rows.add((G[j], F[j - 1], F[j]), (w[j], one[j], -one[j]), -np.inf, 0.0)  # F_j ≥ F_{j−1} + w_j
+    rows.add((G[j - 1], G[j]), (tx[j - 1], -tx[j]), -np.inf, -ORDER_GAP_S)  # a_{j−1} + gap ≤ a_j
+    rows.add((F, T[order]), (one, -one), -np.inf, 0.0)                     # T_m ≥ F_m
     lower, upper = _bounds(b, k)
     sent_i = np.zeros(n, bool)
     sent_i[bs_order] = True

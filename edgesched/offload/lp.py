@@ -70,9 +70,11 @@ from edgesched.offload.fifo_lp import (  # noqa: F401  (re-exported: the LP's bu
 from edgesched.offload.queue_estimate import QueueEstimator
 
 
-def build_estimate_lp(prob: OffloadProblem, q_hat: np.ndarray, cfg: Config, envelope: bool | None = None) -> LpModel:
-    """``lp.queue_term = paper | envelope``: queue delays replaced by the constants Q̂."""
-    b = branches(prob, cfg)
+def build_estimate_lp(prob: OffloadProblem, q_hat: np.ndarray, cfg: Config, envelope: bool | None = None,
+                      b: Branches | None = None) -> LpModel:
+    """``lp.queue_term = paper | envelope``: queue delays replaced by the constants Q̂ (``b``: the
+    problem's ``branches`` when the caller has them)."""
+    b = branches(prob, cfg) if b is None else b
     n = b.act.size
     GO, GU, GI, T, XI = (np.arange(n) + k * n for k in range(5))
     rows = Rows()
@@ -82,7 +84,7 @@ def build_estimate_lp(prob: OffloadProblem, q_hat: np.ndarray, cfg: Config, enve
     for use, tx, w, G, col in ((b.use_i, b.tx_i, b.w_i, GI, V2I), (b.use_u, b.tx_u, b.w_u, GU, G2A)):
         i = np.flatnonzero(use)
         q = q_hat[b.act[i], col]
-        rows.add(np.stack([G[i], T[i]], 1), np.stack([tx[i] + w[i] + (q if env else 0.0), -one[i]], 1),
+        rows.add((G[i], T[i]), (tx[i] + w[i] + (q if env else 0.0), -one[i]),
                  -np.inf, np.zeros(i.size) if env else -q)                                # con_inf_time / con_uav_time
     lower, upper = _bounds(b, 0)
     start, index, value, lo, hi = rows.csr()
@@ -207,7 +209,7 @@ class LpOffload:
         proposal = warm
         for it in range(int(cfg.lp.fifo_iterations)):
             if proposal is None:
-                est = build_estimate_lp(prob, q, cfg, envelope=True)
+                est = build_estimate_lp(prob, q, cfg, envelope=True, b=b)
                 load_model(self._h, est)
                 if cfg.lp.warm_start:                 # all local: feasible (no capacity used), T = T^o
                     set_start(self._h, np.concatenate([np.ones(b.act.size), np.zeros(2 * b.act.size), b.w_o,
@@ -220,7 +222,7 @@ class LpOffload:
             if key in seen:
                 break
             seen.append(key)
-            lp = build_fifo_lp(prob, orders, cfg)
+            lp = build_fifo_lp(prob, orders, cfg, b)
             try:
                 load_model(self._h, lp)
                 if cfg.lp.warm_start:            # the proposal's own point, executed in its order
