@@ -559,7 +559,8 @@ class DeadlineFirst:
 
     # -------------------------------------------------------------- the paper objective on a kept set
     def _kept_plan(self, prob: OffloadProblem, rel: Relaxed, kept: np.ndarray, source: str, warm: bool = False,
-                   exact: bool = True, run: bool = True, soft: np.ndarray | None = None) -> Plan | None:
+                   exact: bool = True, run: bool = True, soft: np.ndarray | None = None,
+                   start: np.ndarray | None = None) -> Plan | None:
         """Stage 3 for the kept set ``kept`` (active positions): the relaxed model with the kept
         tasks' deadlines hard and the paper's costs, then the exact FIFO LP for that answer's
         arrival order with the kept deadlines hard.  ``soft`` (active positions, not kept): tasks
@@ -568,7 +569,8 @@ class DeadlineFirst:
         task on time whatever they do, and those that end later than T_max + Δt are given up.
         None when even the relaxed model cannot keep the kept ones.  ``warm``: the admission's
         model is still loaded in the LP instance (only costs and bounds change, the simplex starts
-        from its basis)."""
+        from its basis); else ``start`` (a point of the relaxed model, ``relaxed_start``), if
+        given, is the crash point of the freshly loaded model."""
         cfg, h = self.cfg, self._h
         b, lp, n = rel.b, rel.lp, rel.n
         m = prob.bits.shape[0]
@@ -591,6 +593,9 @@ class DeadlineFirst:
             model.col_lower[Z] = model.col_upper[Z] = served.astype(float)
             model.col_upper[T] = t_hi
             pass_model(h, model)
+            if start is not None:               # a point of the model (``relaxed_start``): primal from its crash
+                set_start(h, np.clip(start, model.col_lower, model.col_upper))
+                strategy = PRIMAL
         try:
             x = run_lp(h, lp.ncol, strategy)
         except LpError:
@@ -644,10 +649,12 @@ class DeadlineFirst:
         hard = kept_global[bs.act]
         lp.col_upper[4 * n:5 * n][hard] = 0.0
         pass_model(self._h, lp)
-        if self.cfg.lp.warm_start:
-            set_start(self._h, fifo_start(bs, orders, g))     # the answer's own point: a few iterations from it
+        strategy = DUAL
+        if self.cfg.lp.warm_start:       # the answer's own point (feasible: its kept parts are on time): primal from it
+            set_start(self._h, fifo_start(bs, orders, g))
+            strategy = PRIMAL
         try:
-            x = run_lp(self._h, lp.ncol)
+            x = run_lp(self._h, lp.ncol, strategy)
         except LpError:
             return None
         m = prob.bits.shape[0]
@@ -721,7 +728,13 @@ class DeadlineFirst:
                 if cand.sum() >= kept.sum():
                     kept = cand
         soft = ~kept if cfg.lp.late_soft else None          # the hopeless too: late may still cost less than failed
-        plan = self._kept_plan(prob, rel, kept, "deadline", warm=x_fast is not None, soft=soft)
+        start = None
+        if x_fast is None and base is not None and cfg.lp.warm_start:
+            # no admission LP ran (the floor keeps every task that can be kept): stage 3 starts from
+            # the floor's ratios of the tasks it serves (measured: ≈ 130 fewer simplex iterations
+            # for that LP, the same answers on generated slots, docs/offloading.md)
+            start = relaxed_start(rel, base.gamma[b.act], (kept if soft is None else kept | soft).astype(float))
+        plan = self._kept_plan(prob, rel, kept, "deadline", warm=x_fast is not None, soft=soft, start=start)
         facts["lp_solves"] += 2
         if plan is None and soft is not None and soft.any():          # the late ones cannot be fitted in: without them
             plan = self._kept_plan(prob, rel, kept, "deadline")

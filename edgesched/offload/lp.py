@@ -104,9 +104,21 @@ def load_model(h: highspy.Highs, lp: LpModel) -> None:
         raise LpError("HiGHS rejected the LP model")
 
 
-def solve_loaded(h: highspy.Highs, ncol: int) -> np.ndarray:
-    """Run HiGHS on its current model (warm-started from its last basis); the column values."""
-    h.run()
+PRIMAL_FROM_START = 4     # HiGHS simplex_strategy after a feasible crash start (primal simplex)
+
+
+def solve_loaded(h: highspy.Highs, ncol: int, strategy: int = 1) -> np.ndarray:
+    """Run HiGHS on its current model (warm-started from its last basis); the column values.
+    ``strategy``: HiGHS ``simplex_strategy`` for this run (1 dual, 4 primal), the instance's dual
+    restored after."""
+    if strategy != 1:
+        h.setOptionValue("simplex_strategy", strategy)
+        try:
+            h.run()
+        finally:
+            h.setOptionValue("simplex_strategy", 1)
+    else:
+        h.run()
     model_status = h.getModelStatus()
     if model_status != highspy.HighsModelStatus.kOptimal:
         raise LpError(f"HiGHS: {h.modelStatusToString(model_status)}")
@@ -167,8 +179,8 @@ class LpOffload:
             if active > int(self.cfg.lp.per_node_above):
                 sol = self._deadline.solve_per_node(prob)
             elif warm is None:            # a slot's first solve: the paper's answer is the floor
-                sol = self._deadline.solve(prob, self.solve_paper(prob, q_hat, warm),
-                                           paper=lambda: self.solve_paper(prob, q_hat, warm))
+                floor = self.solve_paper(prob, q_hat, warm, primal=True)
+                sol = self._deadline.solve(prob, floor, paper=lambda: floor)
             else:                         # a candidate's re-solve: the pipeline keeps the best candidate
                 sol = self._deadline.solve(prob, None, paper=lambda: self.solve_paper(prob, q_hat, warm))
         else:
@@ -176,8 +188,12 @@ class LpOffload:
         self.last_solve_ms = (time.perf_counter() - t0) * 1e3
         return sol
 
-    def solve_paper(self, prob: OffloadProblem, q_hat: np.ndarray, warm: OffloadSolution | None = None) -> OffloadSolution:
-        """eq. (global_opt): the paper's objective (``lp.objective = paper``)."""
+    def solve_paper(self, prob: OffloadProblem, q_hat: np.ndarray, warm: OffloadSolution | None = None,
+                    primal: bool = False) -> OffloadSolution:
+        """eq. (global_opt): the paper's objective (``lp.objective = paper``).  ``primal``: the FIFO
+        rounds' LPs run primal simplex from their (feasible) crash starts instead of dual — the
+        deadline solver's floor (≈ 35 fewer simplex iterations per solve; where the LP has ties,
+        another optimal vertex: docs/offloading.md); the paper method itself stays dual."""
         t0 = time.perf_counter()
         m = prob.bits.shape[0]
         if not (prob.bits > 0).any():
@@ -185,14 +201,15 @@ class LpOffload:
             gamma[:, 0] = 1.0
             return OffloadSolution(gamma, np.zeros(m), np.zeros(m), self.cfg.weights.omega2 * prob.e_flight)
         if self.cfg.lp.queue_term == "fifo":
-            sol = self._solve_fifo(prob, q_hat, warm)
+            sol = self._solve_fifo(prob, q_hat, warm, primal)
         else:
             lp = build_estimate_lp(prob, q_hat, self.cfg)
             sol = to_solution(run_highs(self._h, lp), lp, m, self.cfg, prob)
         self.last_solve_ms = (time.perf_counter() - t0) * 1e3
         return sol
 
-    def _solve_fifo(self, prob: OffloadProblem, q_hat: np.ndarray, warm: OffloadSolution | None) -> OffloadSolution:
+    def _solve_fifo(self, prob: OffloadProblem, q_hat: np.ndarray, warm: OffloadSolution | None,
+                    primal: bool = False) -> OffloadSolution:
         """The alternating optimisation of eq. queuing_est, made exact.  Each round: the envelope
         LP with the queue estimates Q̂ proposes which parts are sent and in which order they
         arrive (the order of the previous iterate, ``warm``, the first time when given); the
@@ -204,6 +221,8 @@ class LpOffload:
         cfg, m = self.cfg, prob.bits.shape[0]
         b = branches(prob, cfg)
         q = q_hat
+        # ``primal``: a crash start is a feasible point (all local; the proposal executed in its order)
+        strategy = PRIMAL_FROM_START if primal and cfg.lp.warm_start else 1
         best: tuple[float, OffloadSolution] | None = None
         seen = []
         proposal = warm
@@ -214,7 +233,7 @@ class LpOffload:
                 if cfg.lp.warm_start:                 # all local: feasible (no capacity used), T = T^o
                     set_start(self._h, np.concatenate([np.ones(b.act.size), np.zeros(2 * b.act.size), b.w_o,
                                                        np.maximum(b.w_o - b.tmax, 0.0)]))
-                proposal = to_solution(solve_loaded(self._h, est.ncol), est, m, cfg, prob)
+                proposal = to_solution(solve_loaded(self._h, est.ncol, strategy), est, m, cfg, prob)
             g = proposal.gamma[b.act]
             arr_i, arr_u = arrivals(b, g)
             orders = service_orders(b, arr_i, arr_u, g[:, 2] > EPS_SENT, g[:, 1] > EPS_SENT)
@@ -227,7 +246,7 @@ class LpOffload:
                 load_model(self._h, lp)
                 if cfg.lp.warm_start:            # the proposal's own point, executed in its order
                     set_start(self._h, fifo_start(b, orders, g))
-                sol = to_solution(solve_loaded(self._h, lp.ncol), lp, m, cfg, prob)
+                sol = to_solution(solve_loaded(self._h, lp.ncol, strategy), lp, m, cfg, prob)
             except LpError:              # an order the spacing makes infeasible: keep the others
                 proposal = None
                 continue
