@@ -64,6 +64,7 @@ from edgesched.offload.fifo_lp import (
     build_fifo_lp,
     fifo_start,
     quiet_highs,
+    restrict,
     service_orders,
     set_start,
 )
@@ -614,7 +615,7 @@ class DeadlineFirst:
         t_pred[gone] = prob.deadline_s[gone] + cfg.fleet.slot_s      # as the objective counts a failed task
         hard = np.zeros(m, bool)
         hard[b.act[kept]] = True
-        ex = self._exact(prob, gamma, gone, kept_global=hard) if exact and cfg.lp.exact_final else None
+        ex = self._exact(prob, gamma, gone, kept_global=hard, b=b) if exact and cfg.lp.exact_final else None
         if ex is not None:
             gamma, t_pred = ex
             t_pred[gone] = prob.deadline_s[gone] + cfg.fleet.slot_s
@@ -631,14 +632,15 @@ class DeadlineFirst:
             return plan
         return Plan(gamma, gone, t_pred, out, source)
 
-    def _exact(self, prob: OffloadProblem, gamma: np.ndarray, gone: np.ndarray, kept_global: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray] | None:
+    def _exact(self, prob: OffloadProblem, gamma: np.ndarray, gone: np.ndarray, kept_global: np.ndarray,
+               b: Branches | None = None) -> tuple[np.ndarray, np.ndarray] | None:
         """The exact FIFO LP (eqs. 21–22 for the arrival order of ``gamma``) on the tasks not given
-        up, their deadlines hard, the paper's costs; None if that order cannot keep them all."""
+        up, their deadlines hard, the paper's costs; None if that order cannot keep them all.
+        ``b``: ``branches(prob, cfg)`` when the caller has them (restricted, not recomputed)."""
         cfg = self.cfg
         sub = OffloadProblem(np.where(gone, 0.0, prob.bits), prob.deadline_s, prob.rates, prob.power_w, prob.assoc,
                              prob.n_uavs, prob.e_flight)
-        bs = branches(sub, cfg)
+        bs = branches(sub, cfg) if b is None else restrict(b, ~gone[b.act])
         if bs.act.size == 0:
             return None
         g = gamma[bs.act]
@@ -666,13 +668,14 @@ class DeadlineFirst:
         return out, t
 
     # -------------------------------------------------------------- the whole solve
-    def solve(self, prob: OffloadProblem, base: OffloadSolution | None, paper: "Callable[[], OffloadSolution]"
-              ) -> OffloadSolution:
+    def solve(self, prob: OffloadProblem, base: OffloadSolution | None, paper: "Callable[[], OffloadSolution]",
+              b: Branches | None = None) -> OffloadSolution:
         """``base``: the paper objective's answer (``lp.objective = paper``) for the same problem,
         the floor; None for a re-solve without it (``paper`` computes it if a later stage fails:
-        that answer is then returned, counted in ``info["error"]``)."""
+        that answer is then returned, counted in ``info["error"]``).  ``b``: ``branches(prob, cfg)``
+        when the caller has them."""
         try:
-            return self._solve(prob, base)
+            return self._solve(prob, base, b)
         except LpError as exc:
             base = base if base is not None else paper()
             m = prob.bits.shape[0]
@@ -680,11 +683,11 @@ class DeadlineFirst:
             plan = give_up_hopeless_late(prob, base.gamma, base.t_pred, out, self.cfg, "paper")
             return self._answer(prob, plan, base, {"error": str(exc)}, time.perf_counter())
 
-    def _solve(self, prob: OffloadProblem, base: OffloadSolution | None) -> OffloadSolution:
+    def _solve(self, prob: OffloadProblem, base: OffloadSolution | None, b: Branches | None = None) -> OffloadSolution:
         cfg = self.cfg
         t0 = time.perf_counter()
         m = prob.bits.shape[0]
-        b = branches(prob, cfg)
+        b = branches(prob, cfg) if b is None else b
         n = b.act.size
         best: Plan | None = None
         on_base = np.zeros(n, bool)

@@ -43,67 +43,66 @@ def quiet_highs() -> highspy.Highs:
 # ====================================================================== model assembly
 @dataclass
 class Rows:
-    """COO rows lo ≤ Σ val·x[col] ≤ hi, collected block by block, then CSR."""
-    r: list = field(default_factory=list)
-    c: list = field(default_factory=list)
-    v: list = field(default_factory=list)
-    lo: list = field(default_factory=list)
-    hi: list = field(default_factory=list)
+    """Rows lo ≤ Σ val·x[col] ≤ hi, collected block by block, then CSR in one pass: the blocks
+    are appended row after row, so no sort is needed (each row's entries in the order given)."""
+    blocks: list = field(default_factory=list)
     n: int = 0
+    nnz: int = 0
 
     def add(self, cols, vals, lo, hi) -> None:
-        """``cols``/``vals``: (rows, k) arrays, or k 1-D arrays (one per entry of a row; no
-        ``np.stack`` needed): k entries per row (zero values are dropped)."""
-        if isinstance(cols, (list, tuple)):
-            k_rows = int(cols[0].size)
-            if k_rows == 0:
-                return
-            c = np.empty((k_rows, len(cols)), np.int64)
-            v = np.empty((k_rows, len(vals)))
-            for j, (cj, vj) in enumerate(zip(cols, vals)):
-                c[:, j] = cj
-                v[:, j] = vj
-        else:
-            c, v = np.atleast_2d(cols), np.atleast_2d(vals)
-            k_rows = c.shape[0]
-            if k_rows == 0:
-                return
-        self.r.append(np.repeat(np.arange(self.n, self.n + k_rows), c.shape[1]))
-        self.c.append(c.ravel())
-        self.v.append(v.ravel())
-        self.lo.append(_row_bound(lo, k_rows))
-        self.hi.append(_row_bound(hi, k_rows))
+        """``cols``/``vals``: k 1-D arrays (the j-th entry of every row of the block), or (rows, k)
+        arrays; k entries per row (zero values are dropped); ``lo``/``hi`` scalars or per row."""
+        if not isinstance(cols, (list, tuple)):
+            c2, v2 = np.atleast_2d(cols), np.atleast_2d(vals)
+            cols = [c2[:, j] for j in range(c2.shape[1])]
+            vals = [v2[:, j] for j in range(v2.shape[1])]
+        k_rows = int(np.shape(cols[0])[0])
+        if k_rows == 0:
+            return
+        self.blocks.append((k_rows, cols, vals, lo, hi))
         self.n += k_rows
+        self.nnz += k_rows * len(cols)
 
     def add_sums(self, groups: list[np.ndarray], cols: np.ndarray, vals: np.ndarray, hi: float) -> None:
         """One row Σ_{i ∈ group} vals[i] x[cols[i]] ≤ hi per group (capacity rows)."""
         for g in groups:
-            self.r.append(np.full(g.size, self.n))
-            self.c.append(cols[g])
-            self.v.append(vals[g])
-            self.lo.append(np.array([-np.inf]))
-            self.hi.append(np.array([hi]))
+            self.blocks.append((1, None, (cols[g], vals[g]), -np.inf, hi))
             self.n += 1
+            self.nnz += int(g.size)
 
     def csr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(start, index, value, lower, upper).  The blocks are appended row after row, so the COO
-        entries are already in row order (each row's entries in the order given)."""
-        if not self.r:
-            z = np.zeros(0)
-            return np.zeros(self.n + 1, np.int32), z.astype(np.int32), z, z, z
-        r, c, v = np.concatenate(self.r), np.concatenate(self.c), np.concatenate(self.v)
-        keep = v != 0
+        """(start, index, value, lower, upper)."""
+        index = np.empty(self.nnz, np.int32)
+        value = np.empty(self.nnz)
+        lower, upper = np.empty(self.n), np.empty(self.n)
+        length = np.empty(self.n, np.int64)
+        pos = row = 0
+        for k, cols, vals, lo, hi in self.blocks:
+            if cols is None:                          # one row over a group
+                c, v = vals
+                e = int(c.size)
+                index[pos:pos + e] = c
+                value[pos:pos + e] = v
+            else:
+                e = len(cols)
+                iv = index[pos:pos + k * e].reshape(k, e)
+                vv = value[pos:pos + k * e].reshape(k, e)
+                for j in range(e):
+                    iv[:, j] = cols[j]
+                    vv[:, j] = vals[j]
+            length[row:row + k] = e
+            lower[row:row + k] = lo
+            upper[row:row + k] = hi
+            pos += k * e
+            row += k
+        keep = value != 0
         if not keep.all():
-            r, c, v = r[keep], c[keep], v[keep]
+            rid = np.repeat(np.arange(self.n), length)
+            index, value = index[keep], value[keep]
+            length = np.bincount(rid[keep], minlength=self.n)
         start = np.zeros(self.n + 1, np.int32)
-        np.cumsum(np.bincount(r, minlength=self.n), out=start[1:])
-        return (start, c.astype(np.int32), v.astype(float), np.concatenate(self.lo), np.concatenate(self.hi))
-
-
-def _row_bound(x, k: int) -> np.ndarray:
-    if np.ndim(x) == 0:
-        return np.full(k, float(x))
-    return np.asarray(x, float).reshape(k)
+        np.cumsum(length, out=start[1:])
+        return start, index, value, lower, upper
 
 
 @dataclass(frozen=True)
@@ -164,6 +163,15 @@ def branches(prob: OffloadProblem, cfg: Config) -> Branches:
     ])
     return Branches(act, d, tmax, use_i, use_u, assoc, tx_i, tx_u, d * cp.cycles_per_bit / cp.f_vehicle_hz,
                     d * cp.cycles_per_bit / cp.f_bs_hz, d * cp.cycles_per_bit / cp.f_uav_hz, cost)
+
+
+def restrict(b: Branches, keep: np.ndarray) -> Branches:
+    """``b`` for the active vehicles ``keep`` (bool, per active position) only: what
+    ``branches`` gives for the problem whose other tasks have no bits (the same numbers)."""
+    n = b.act.size
+    cost = b.cost.reshape(5, n)[:, keep].ravel()
+    return Branches(b.act[keep], b.d[keep], b.tmax[keep], b.use_i[keep], b.use_u[keep], b.assoc[keep], b.tx_i[keep],
+                    b.tx_u[keep], b.w_o[keep], b.w_i[keep], b.w_u[keep], cost)
 
 
 def _common_rows(b: Branches, rows: Rows, cfg: Config, GO, GU, GI, T, XI) -> None:

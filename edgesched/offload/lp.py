@@ -179,8 +179,9 @@ class LpOffload:
             if active > int(self.cfg.lp.per_node_above):
                 sol = self._deadline.solve_per_node(prob)
             elif warm is None:            # a slot's first solve: the paper's answer is the floor
-                floor = self.solve_paper(prob, q_hat, warm, primal=True)
-                sol = self._deadline.solve(prob, floor, paper=lambda: floor)
+                b = branches(prob, self.cfg)          # shared by the floor and the deadline solver
+                floor = self.solve_paper(prob, q_hat, warm, primal=True, b=b)
+                sol = self._deadline.solve(prob, floor, paper=lambda: floor, b=b)
             else:                         # a candidate's re-solve: the pipeline keeps the best candidate
                 sol = self._deadline.solve(prob, None, paper=lambda: self.solve_paper(prob, q_hat, warm))
         else:
@@ -189,11 +190,12 @@ class LpOffload:
         return sol
 
     def solve_paper(self, prob: OffloadProblem, q_hat: np.ndarray, warm: OffloadSolution | None = None,
-                    primal: bool = False) -> OffloadSolution:
+                    primal: bool = False, b: Branches | None = None) -> OffloadSolution:
         """eq. (global_opt): the paper's objective (``lp.objective = paper``).  ``primal``: the FIFO
         rounds' LPs run primal simplex from their (feasible) crash starts instead of dual — the
         deadline solver's floor (≈ 35 fewer simplex iterations per solve; where the LP has ties,
-        another optimal vertex: docs/offloading.md); the paper method itself stays dual."""
+        another optimal vertex: docs/offloading.md); the paper method itself stays dual.  ``b``:
+        ``branches(prob, cfg)`` when the caller has them."""
         t0 = time.perf_counter()
         m = prob.bits.shape[0]
         if not (prob.bits > 0).any():
@@ -201,7 +203,7 @@ class LpOffload:
             gamma[:, 0] = 1.0
             return OffloadSolution(gamma, np.zeros(m), np.zeros(m), self.cfg.weights.omega2 * prob.e_flight)
         if self.cfg.lp.queue_term == "fifo":
-            sol = self._solve_fifo(prob, q_hat, warm, primal)
+            sol = self._solve_fifo(prob, q_hat, warm, primal, b)
         else:
             lp = build_estimate_lp(prob, q_hat, self.cfg)
             sol = to_solution(run_highs(self._h, lp), lp, m, self.cfg, prob)
@@ -209,7 +211,7 @@ class LpOffload:
         return sol
 
     def _solve_fifo(self, prob: OffloadProblem, q_hat: np.ndarray, warm: OffloadSolution | None,
-                    primal: bool = False) -> OffloadSolution:
+                    primal: bool = False, b: Branches | None = None) -> OffloadSolution:
         """The alternating optimisation of eq. queuing_est, made exact.  Each round: the envelope
         LP with the queue estimates Q̂ proposes which parts are sent and in which order they
         arrive (the order of the previous iterate, ``warm``, the first time when given); the
@@ -219,7 +221,7 @@ class LpOffload:
         The envelope solution itself is feasible for its order, so each round is never worse,
         executed, than executing the estimate."""
         cfg, m = self.cfg, prob.bits.shape[0]
-        b = branches(prob, cfg)
+        b = branches(prob, cfg) if b is None else b
         q = q_hat
         # ``primal``: a crash start is a feasible point (all local; the proposal executed in its order)
         strategy = PRIMAL_FROM_START if primal and cfg.lp.warm_start else 1
