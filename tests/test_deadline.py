@@ -393,3 +393,131 @@ def test_reweighting_stops_when_a_round_repeats_its_indicators_and_more_rounds_c
             assert k3 == k20
             taken += not np.all((z3 > 1 - 1e-6) | (z3 < 1e-6))     # stopped by the repeat, not by integrality
     assert taken >= 1
+
+
+# ---------------------------------------------------------------- the speed-ups are the same model / point
+def test_rows_csr_equals_a_sorted_coo_reference():
+    """``Rows``: blocks given as 1-D column lists, as (rows, k) arrays and as capacity sums (zero
+    values dropped) give the CSR of the same COO entries sorted by row (each row's order kept)."""
+    from edgesched.offload.fifo_lp import Rows
+    rng = np.random.default_rng(6001)
+    for _ in range(20):
+        rows, coo, lo_ref, hi_ref = Rows(), [], [], []
+        for _ in range(rng.integers(1, 7)):
+            k, e = int(rng.integers(0, 6)), int(rng.integers(1, 4))
+            c = rng.integers(0, 30, size=(k, e))
+            v = rng.choice([0.0, 1.0, -2.5, 0.3], size=(k, e))
+            lo, hi = rng.normal(size=k), rng.normal(size=k) + 5
+            kind = rng.integers(0, 3)
+            if kind == 0:
+                rows.add(tuple(c[:, j] for j in range(e)), tuple(v[:, j] for j in range(e)), lo, hi)
+            elif kind == 1:
+                rows.add(c, v, -np.inf, 7.0)
+                lo, hi = np.full(k, -np.inf), np.full(k, 7.0)
+            else:
+                groups = [np.flatnonzero(rng.random(30) < 0.3) for _ in range(k)]
+                vals = rng.choice([0.0, 1.5], size=30)
+                rows.add_sums(groups, np.arange(30) + 100, vals, 4.0)
+                c = None
+                for g in groups:
+                    coo.append([(100 + int(i), float(vals[i])) for i in g])
+                lo_ref += [-np.inf] * k
+                hi_ref += [4.0] * k
+            if c is not None:
+                coo += [[(int(c[r, j]), float(v[r, j])) for j in range(e)] for r in range(k)]
+                lo_ref += list(np.broadcast_to(lo, (k,)))
+                hi_ref += list(np.broadcast_to(hi, (k,)))
+        start, index, value, lo, hi = rows.csr()
+        assert rows.n == len(coo) == start.size - 1
+        for r, entries in enumerate(coo):
+            keep = [(j, x) for j, x in entries if x != 0]
+            a, b = start[r], start[r + 1]
+            assert list(index[a:b]) == [j for j, _ in keep]
+            assert list(value[a:b]) == [x for _, x in keep]
+        np.testing.assert_array_equal(lo, np.asarray(lo_ref, float))
+        np.testing.assert_array_equal(hi, np.asarray(hi_ref, float))
+        assert index.dtype == np.int32 and start.dtype == np.int32
+
+
+def test_restricted_branches_are_those_of_the_problem_without_the_others():
+    """``restrict(b, keep)`` (the exact LP's tasks) is ``branches`` of the problem whose other
+    tasks have no bits, number for number."""
+    from edgesched.offload.fifo_lp import restrict
+    for seed in range(10):
+        rng = np.random.default_rng(6100 + seed)
+        prob = random_problem(rng, 30, n_uavs=3)
+        b = branches(prob, DEADLINE)
+        keep = rng.random(b.act.size) < 0.6
+        gone = np.ones(30, bool)
+        gone[b.act[keep]] = False
+        sub = dataclasses.replace(prob, bits=np.where(gone, 0.0, prob.bits))
+        ref, got = branches(sub, DEADLINE), restrict(b, keep)
+        for f in dataclasses.fields(ref):
+            np.testing.assert_array_equal(getattr(got, f.name), getattr(ref, f.name), err_msg=f.name)
+
+
+def test_primal_from_a_feasible_start_reaches_the_dual_optimum_and_restores_dual():
+    """``solve_loaded(…, strategy=4)`` (the floor's rounds, primal from the crash start): the same
+    optimal objective as dual simplex from the same start, and the instance is dual again after."""
+    from edgesched.offload.fifo_lp import set_start
+    from edgesched.offload.lp import build_estimate_lp, load_model, quiet_highs, solve_loaded
+    for seed in range(8):
+        rng = np.random.default_rng(6200 + seed)
+        prob = random_problem(rng, 40, n_uavs=3, p_zero=0.05, lo=0.5e6, hi=4e6)
+        q = rng.uniform(0.0, 0.3, size=(40, 2))
+        b = branches(prob, CFG)
+        lp = build_estimate_lp(prob, q, CFG, envelope=True)
+        n = b.act.size
+        start = np.concatenate([np.ones(n), np.zeros(2 * n), b.w_o, np.maximum(b.w_o - b.tmax, 0.0)])
+        objs = []
+        for strategy in (1, 4):
+            h = quiet_highs()
+            for key, val in (("threads", 1), ("presolve", "off"), ("simplex_strategy", 1)):
+                h.setOptionValue(key, val)      # threads = 1 as the solvers: HiGHS's scheduler is process-wide
+            load_model(h, lp)
+            set_start(h, start)
+            x = solve_loaded(h, lp.ncol, strategy)
+            objs.append(float(lp.cost @ x))
+            assert h.getOptionValue("simplex_strategy")[1] == 1
+        assert objs[1] == pytest.approx(objs[0], rel=1e-7, abs=1e-9)
+
+
+def test_stage3_from_the_floors_start_reaches_the_cold_optimum():
+    """When no admission LP ran (the floor keeps every task that can be kept), stage 3 starts
+    from the floor's ratios (primal): the same LP optimum as the cold start, in fewer iterations
+    over the problems, and the whole solve never has fewer tasks on time than the floor."""
+    import highspy
+
+    from edgesched.offload.deadline import relaxed_start
+    tried = 0
+    it_start = it_cold = 0
+    for seed in range(12):
+        rng = np.random.default_rng(6300 + seed)
+        prob = random_problem(rng, 30, n_uavs=3, p_zero=0.05, lo=2e6, hi=8e6)
+        q = np.zeros((30, 2))
+        lpo = LpOffload(DEADLINE)
+        floor = lpo.solve_paper(prob, q, primal=True)
+        b = branches(prob, DEADLINE)
+        rel = build_relaxed(b, DEADLINE, *need_keys(b))
+        on = simulate(prob, floor.gamma, DEADLINE).success[b.act]
+        kept = on | (b.w_o <= b.tmax)
+        objs = []
+        for start in (relaxed_start(rel, floor.gamma[b.act], kept.astype(float)), None):
+            dl = DeadlineFirst(DEADLINE)
+            plan = dl._kept_plan(prob, rel, kept, "t", exact=False, start=start)
+            if plan is None:
+                break
+            info = dl._h.getInfo()
+            assert dl._h.getModelStatus() == highspy.HighsModelStatus.kOptimal
+            objs.append(info.objective_function_value)
+            if start is None:
+                it_cold += info.simplex_iteration_count
+            else:
+                it_start += info.simplex_iteration_count
+        if len(objs) == 2:
+            tried += 1
+            assert objs[0] == pytest.approx(objs[1], rel=1e-7, abs=1e-9)
+        sol = lpo.solve(prob, q)
+        assert executed(prob, sol, DEADLINE).success.sum() >= simulate(prob, floor.gamma, DEADLINE).success.sum()
+    assert tried >= 6
+    assert it_start < it_cold
