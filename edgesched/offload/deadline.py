@@ -204,7 +204,7 @@ def lp_highs() -> highspy.Highs:
 
 
 def pass_model(h: highspy.Highs, lp: LpModel, integrality: np.ndarray | None = None) -> None:
-    h.clearModel()
+    # passModel replaces the model and clears its basis and solution (no clearModel needed)
     status = h.passModel(
         lp.ncol, int(lp.row_lower.size), int(lp.index.size), int(highspy.MatrixFormat.kRowwise.value),
         int(highspy.ObjSense.kMinimize.value), 0.0, lp.cost, lp.col_lower, lp.col_upper, lp.row_lower,

@@ -93,7 +93,7 @@ def build_estimate_lp(prob: OffloadProblem, q_hat: np.ndarray, cfg: Config, enve
 
 # ====================================================================== solving
 def load_model(h: highspy.Highs, lp: LpModel) -> None:
-    h.clearModel()
+    # passModel replaces the model and clears its basis and solution (no clearModel needed)
     status = h.passModel(
         lp.ncol, int(lp.row_lower.size), int(lp.index.size), int(highspy.MatrixFormat.kRowwise.value),
         int(highspy.ObjSense.kMinimize.value), 0.0,
