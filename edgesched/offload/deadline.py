@@ -64,6 +64,7 @@ from edgesched.offload.fifo_lp import (
     build_fifo_lp,
     fifo_start,
     quiet_highs,
+    restrict,
     service_orders,
     set_start,
 )
@@ -143,8 +144,8 @@ def build_relaxed(b: Branches, cfg: Config, key_i: np.ndarray, key_u: np.ndarray
     w = np.where(is_bs, b.w_i[part], b.w_u[part])
     rows = Rows()
     one = np.ones(n)
-    rows.add(np.stack([GO, GU, GI, Z], 1), np.stack([one, one, one, -one], 1), 0.0, 0.0)       # Σγ = z
-    rows.add(np.stack([GO, T], 1), np.stack([b.w_o, -one], 1), -np.inf, 0.0)                  # T ≥ T^o
+    rows.add((GO, GU, GI, Z), (one, one, one, -one), 0.0, 0.0)       # Σγ = z
+    rows.add((GO, T), (b.w_o, -one), -np.inf, 0.0)                  # T ≥ T^o
     cap_bs, cap_u = capacity_mb(cfg)
     scale = 1e-6
     u = np.flatnonzero(b.use_u)
@@ -154,10 +155,10 @@ def build_relaxed(b: Branches, cfg: Config, key_i: np.ndarray, key_u: np.ndarray
     if i.size:
         rows.add_sums([i], GI, b.d * scale, cap_bs)
     ok = np.ones(k)
-    rows.add(np.stack([G, F], 1), np.stack([tx + w, -ok], 1), -np.inf, 0.0)                   # F ≥ a + w
+    rows.add((G, F), (tx + w, -ok), -np.inf, 0.0)                   # F ≥ a + w
     j = np.flatnonzero(~first)
-    rows.add(np.stack([G[j], F[j - 1], F[j]], 1), np.stack([w[j], ok[j], -ok[j]], 1), -np.inf, 0.0)  # F ≥ F_prev + w
-    rows.add(np.stack([F, T[part]], 1), np.stack([ok, -ok], 1), -np.inf, 0.0)                # T ≥ F
+    rows.add((G[j], F[j - 1], F[j]), (w[j], ok[j], -ok[j]), -np.inf, 0.0)  # F ≥ F_prev + w
+    rows.add((F, T[part]), (ok, -ok), -np.inf, 0.0)                # T ≥ F
 
     lower = np.zeros(5 * n + k)
     upper = np.concatenate([np.ones(n), b.use_u.astype(float), b.use_i.astype(float), b.tmax,     # T ≤ T_max
@@ -203,7 +204,7 @@ def lp_highs() -> highspy.Highs:
 
 
 def pass_model(h: highspy.Highs, lp: LpModel, integrality: np.ndarray | None = None) -> None:
-    h.clearModel()
+    # passModel replaces the model and clears its basis and solution (no clearModel needed)
     status = h.passModel(
         lp.ncol, int(lp.row_lower.size), int(lp.index.size), int(highspy.MatrixFormat.kRowwise.value),
         int(highspy.ObjSense.kMinimize.value), 0.0, lp.cost, lp.col_lower, lp.col_upper, lp.row_lower,
@@ -631,7 +632,8 @@ class DeadlineFirst:
 
     # -------------------------------------------------------------- the paper objective on a kept set
     def _kept_plan(self, prob: OffloadProblem, rel: Relaxed, kept: np.ndarray, source: str, warm: bool = False,
-                   exact: bool = True, run: bool = True, soft: np.ndarray | None = None) -> Plan | None:
+                   exact: bool = True, run: bool = True, soft: np.ndarray | None = None,
+                   start: np.ndarray | None = None) -> Plan | None:
         """Stage 3 for the kept set ``kept`` (active positions): the relaxed model with the kept
         tasks' deadlines hard and the paper's costs, then the exact FIFO LP for that answer's
         arrival order with the kept deadlines hard.  ``soft`` (active positions, not kept): tasks
@@ -640,7 +642,8 @@ class DeadlineFirst:
         task on time whatever they do, and those that end later than T_max + Δt are given up.
         None when even the relaxed model cannot keep the kept ones.  ``warm``: the admission's
         model is still loaded in the LP instance (only costs and bounds change, the simplex starts
-        from its basis)."""
+        from its basis); else ``start`` (a point of the relaxed model, ``relaxed_start``), if
+        given, is the crash point of the freshly loaded model."""
         cfg, h = self.cfg, self._h
         b, lp, n = rel.b, rel.lp, rel.n
         m = prob.bits.shape[0]
@@ -663,6 +666,9 @@ class DeadlineFirst:
             model.col_lower[Z] = model.col_upper[Z] = served.astype(float)
             model.col_upper[T] = t_hi
             pass_model(h, model)
+            if start is not None:               # a point of the model (``relaxed_start``): primal from its crash
+                set_start(h, np.clip(start, model.col_lower, model.col_upper))
+                strategy = PRIMAL
         try:
             x = run_lp(h, lp.ncol, strategy)
         except LpError:
@@ -681,7 +687,7 @@ class DeadlineFirst:
         t_pred[gone] = prob.deadline_s[gone] + cfg.fleet.slot_s      # as the objective counts a failed task
         hard = np.zeros(m, bool)
         hard[b.act[kept]] = True
-        ex = self._exact(prob, gamma, gone, kept_global=hard) if exact and cfg.lp.exact_final else None
+        ex = self._exact(prob, gamma, gone, kept_global=hard, b=b) if exact and cfg.lp.exact_final else None
         if ex is not None:
             gamma, t_pred = ex
             t_pred[gone] = prob.deadline_s[gone] + cfg.fleet.slot_s
@@ -698,28 +704,31 @@ class DeadlineFirst:
             return plan
         return Plan(gamma, gone, t_pred, out, source)
 
-    def _exact(self, prob: OffloadProblem, gamma: np.ndarray, gone: np.ndarray, kept_global: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray] | None:
+    def _exact(self, prob: OffloadProblem, gamma: np.ndarray, gone: np.ndarray, kept_global: np.ndarray,
+               b: Branches | None = None) -> tuple[np.ndarray, np.ndarray] | None:
         """The exact FIFO LP (eqs. 21–22 for the arrival order of ``gamma``) on the tasks not given
-        up, their deadlines hard, the paper's costs; None if that order cannot keep them all."""
+        up, their deadlines hard, the paper's costs; None if that order cannot keep them all.
+        ``b``: ``branches(prob, cfg)`` when the caller has them (restricted, not recomputed)."""
         cfg = self.cfg
         sub = OffloadProblem(np.where(gone, 0.0, prob.bits), prob.deadline_s, prob.rates, prob.power_w, prob.assoc,
                              prob.n_uavs, prob.e_flight)
-        bs = branches(sub, cfg)
+        bs = branches(sub, cfg) if b is None else restrict(b, ~gone[b.act])
         if bs.act.size == 0:
             return None
         g = gamma[bs.act]
         arr_i, arr_u = arrivals(bs, g)
         orders = service_orders(bs, arr_i, arr_u, g[:, BS] > EPS_SENT, g[:, UAV] > EPS_SENT)
-        lp = build_fifo_lp(sub, orders, cfg)
+        lp = build_fifo_lp(sub, orders, cfg, bs)
         n = lp.n
         hard = kept_global[bs.act]
         lp.col_upper[4 * n:5 * n][hard] = 0.0
         pass_model(self._h, lp)
-        if self.cfg.lp.warm_start:
-            set_start(self._h, fifo_start(bs, orders, g))     # the answer's own point: a few iterations from it
+        strategy = DUAL
+        if self.cfg.lp.warm_start:       # the answer's own point (feasible: its kept parts are on time): primal from it
+            set_start(self._h, fifo_start(bs, orders, g))
+            strategy = PRIMAL
         try:
-            x = run_lp(self._h, lp.ncol)
+            x = run_lp(self._h, lp.ncol, strategy)
         except LpError:
             return None
         m = prob.bits.shape[0]
@@ -731,13 +740,14 @@ class DeadlineFirst:
         return out, t
 
     # -------------------------------------------------------------- the whole solve
-    def solve(self, prob: OffloadProblem, base: OffloadSolution | None, paper: "Callable[[], OffloadSolution]"
-              ) -> OffloadSolution:
+    def solve(self, prob: OffloadProblem, base: OffloadSolution | None, paper: "Callable[[], OffloadSolution]",
+              b: Branches | None = None) -> OffloadSolution:
         """``base``: the paper objective's answer (``lp.objective = paper``) for the same problem,
         the floor; None for a re-solve without it (``paper`` computes it if a later stage fails:
-        that answer is then returned, counted in ``info["error"]``)."""
+        that answer is then returned, counted in ``info["error"]``).  ``b``: ``branches(prob, cfg)``
+        when the caller has them."""
         try:
-            return self._solve(prob, base)
+            return self._solve(prob, base, b)
         except LpError as exc:
             base = base if base is not None else paper()
             m = prob.bits.shape[0]
@@ -745,11 +755,11 @@ class DeadlineFirst:
             plan = give_up_hopeless_late(prob, base.gamma, base.t_pred, out, self.cfg, "paper")
             return self._answer(prob, plan, base, {"error": str(exc)}, time.perf_counter())
 
-    def _solve(self, prob: OffloadProblem, base: OffloadSolution | None) -> OffloadSolution:
+    def _solve(self, prob: OffloadProblem, base: OffloadSolution | None, b: Branches | None = None) -> OffloadSolution:
         cfg = self.cfg
         t0 = time.perf_counter()
         m = prob.bits.shape[0]
-        b = branches(prob, cfg)
+        b = branches(prob, cfg) if b is None else b
         n = b.act.size
         best: Plan | None = None
         on_base = np.zeros(n, bool)
@@ -793,7 +803,13 @@ class DeadlineFirst:
                 if cand.sum() >= kept.sum():
                     kept = cand
         soft = ~kept if cfg.lp.late_soft else None          # the hopeless too: late may still cost less than failed
-        plan = self._kept_plan(prob, rel, kept, "deadline", warm=x_fast is not None, soft=soft)
+        start = None
+        if x_fast is None and base is not None and cfg.lp.warm_start:
+            # no admission LP ran (the floor keeps every task that can be kept): stage 3 starts from
+            # the floor's ratios of the tasks it serves (measured: ≈ 130 fewer simplex iterations
+            # for that LP, the same answers on generated slots, docs/offloading.md)
+            start = relaxed_start(rel, base.gamma[b.act], (kept if soft is None else kept | soft).astype(float))
+        plan = self._kept_plan(prob, rel, kept, "deadline", warm=x_fast is not None, soft=soft, start=start)
         facts["lp_solves"] += 2
         if plan is None and soft is not None and soft.any():          # the late ones cannot be fitted in: without them
             plan = self._kept_plan(prob, rel, kept, "deadline")

@@ -43,47 +43,66 @@ def quiet_highs() -> highspy.Highs:
 # ====================================================================== model assembly
 @dataclass
 class Rows:
-    """COO rows lo ≤ Σ val·x[col] ≤ hi, collected block by block, then CSR."""
-    r: list = field(default_factory=list)
-    c: list = field(default_factory=list)
-    v: list = field(default_factory=list)
-    lo: list = field(default_factory=list)
-    hi: list = field(default_factory=list)
+    """Rows lo ≤ Σ val·x[col] ≤ hi, collected block by block, then CSR in one pass: the blocks
+    are appended row after row, so no sort is needed (each row's entries in the order given)."""
+    blocks: list = field(default_factory=list)
     n: int = 0
+    nnz: int = 0
 
-    def add(self, cols: np.ndarray, vals: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
-        """``cols``/``vals`` (rows, k): k entries per row (zero values are dropped)."""
-        cols, vals = np.atleast_2d(cols), np.atleast_2d(vals)
-        k_rows = cols.shape[0]
+    def add(self, cols, vals, lo, hi) -> None:
+        """``cols``/``vals``: k 1-D arrays (the j-th entry of every row of the block), or (rows, k)
+        arrays; k entries per row (zero values are dropped); ``lo``/``hi`` scalars or per row."""
+        if not isinstance(cols, (list, tuple)):
+            c2, v2 = np.atleast_2d(cols), np.atleast_2d(vals)
+            cols = [c2[:, j] for j in range(c2.shape[1])]
+            vals = [v2[:, j] for j in range(v2.shape[1])]
+        k_rows = int(np.shape(cols[0])[0])
         if k_rows == 0:
             return
-        rid = np.repeat(np.arange(self.n, self.n + k_rows), cols.shape[1])
-        self.r.append(rid)
-        self.c.append(cols.ravel())
-        self.v.append(vals.ravel())
-        self.lo.append(np.broadcast_to(lo, (k_rows,)).astype(float))
-        self.hi.append(np.broadcast_to(hi, (k_rows,)).astype(float))
+        self.blocks.append((k_rows, cols, vals, lo, hi))
         self.n += k_rows
+        self.nnz += k_rows * len(cols)
 
     def add_sums(self, groups: list[np.ndarray], cols: np.ndarray, vals: np.ndarray, hi: float) -> None:
         """One row Σ_{i ∈ group} vals[i] x[cols[i]] ≤ hi per group (capacity rows)."""
         for g in groups:
-            self.r.append(np.full(g.size, self.n))
-            self.c.append(cols[g])
-            self.v.append(vals[g])
-            self.lo.append(np.array([-np.inf]))
-            self.hi.append(np.array([hi]))
+            self.blocks.append((1, None, (cols[g], vals[g]), -np.inf, hi))
             self.n += 1
+            self.nnz += int(g.size)
 
     def csr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        r, c, v = (np.concatenate(x) if x else np.zeros(0) for x in (self.r, self.c, self.v))
-        keep = v != 0
-        r, c, v = r[keep].astype(np.int64), c[keep].astype(np.int32), v[keep].astype(float)
-        order = np.argsort(r, kind="stable")
+        """(start, index, value, lower, upper)."""
+        index = np.empty(self.nnz, np.int32)
+        value = np.empty(self.nnz)
+        lower, upper = np.empty(self.n), np.empty(self.n)
+        length = np.empty(self.n, np.int64)
+        pos = row = 0
+        for k, cols, vals, lo, hi in self.blocks:
+            if cols is None:                          # one row over a group
+                c, v = vals
+                e = int(c.size)
+                index[pos:pos + e] = c
+                value[pos:pos + e] = v
+            else:
+                e = len(cols)
+                iv = index[pos:pos + k * e].reshape(k, e)
+                vv = value[pos:pos + k * e].reshape(k, e)
+                for j in range(e):
+                    iv[:, j] = cols[j]
+                    vv[:, j] = vals[j]
+            length[row:row + k] = e
+            lower[row:row + k] = lo
+            upper[row:row + k] = hi
+            pos += k * e
+            row += k
+        keep = value != 0
+        if not keep.all():
+            rid = np.repeat(np.arange(self.n), length)
+            index, value = index[keep], value[keep]
+            length = np.bincount(rid[keep], minlength=self.n)
         start = np.zeros(self.n + 1, np.int32)
-        np.cumsum(np.bincount(r, minlength=self.n), out=start[1:])
-        return (start, c[order], v[order], np.concatenate(self.lo) if self.lo else np.zeros(0),
-                np.concatenate(self.hi) if self.hi else np.zeros(0))
+        np.cumsum(length, out=start[1:])
+        return start, index, value, lower, upper
 
 
 @dataclass(frozen=True)
@@ -146,12 +165,21 @@ def branches(prob: OffloadProblem, cfg: Config) -> Branches:
                     d * cp.cycles_per_bit / cp.f_bs_hz, d * cp.cycles_per_bit / cp.f_uav_hz, cost)
 
 
+def restrict(b: Branches, keep: np.ndarray) -> Branches:
+    """``b`` for the active vehicles ``keep`` (bool, per active position) only: what
+    ``branches`` gives for the problem whose other tasks have no bits (the same numbers)."""
+    n = b.act.size
+    cost = b.cost.reshape(5, n)[:, keep].ravel()
+    return Branches(b.act[keep], b.d[keep], b.tmax[keep], b.use_i[keep], b.use_u[keep], b.assoc[keep], b.tx_i[keep],
+                    b.tx_u[keep], b.w_o[keep], b.w_i[keep], b.w_u[keep], cost)
+
+
 def _common_rows(b: Branches, rows: Rows, cfg: Config, GO, GU, GI, T, XI) -> None:
     n = b.act.size
     one = np.ones(n)
-    rows.add(np.stack([GO, GU, GI], 1), np.stack([one, one, one], 1), one, one)            # con_alloc
-    rows.add(np.stack([GO, T], 1), np.stack([b.w_o, -one], 1), -np.inf, 0.0)             # con_local_time
-    rows.add(np.stack([T, XI], 1), np.stack([one, -one], 1), -np.inf, b.tmax)            # con_deadline
+    rows.add((GO, GU, GI), (one, one, one), one, one)            # con_alloc
+    rows.add((GO, T), (b.w_o, -one), -np.inf, 0.0)             # con_local_time
+    rows.add((T, XI), (one, -one), -np.inf, b.tmax)            # con_deadline
     cp = cfg.compute
     scale = 1e-6                                            # capacity rows in Mb (conditioning)
     per_slot = cfg.lp.capacity_factor * cfg.fleet.slot_s / cp.cycles_per_bit * scale * (1.0 - CAP_SHRINK)
@@ -186,12 +214,14 @@ def service_orders(b: Branches, arr_i: np.ndarray, arr_u: np.ndarray, used_i: np
 ORDER_GAP_S = 1e-6     # consecutive parts of a node's order arrive at least this far apart (no float ties)
 
 
-def build_fifo_lp(prob: OffloadProblem, orders: tuple[np.ndarray, list[np.ndarray]], cfg: Config) -> LpModel:
+def build_fifo_lp(prob: OffloadProblem, orders: tuple[np.ndarray, list[np.ndarray]], cfg: Config,
+                  b: Branches | None = None) -> LpModel:
     """``lp.queue_term = fifo`` for the service ``orders`` (active-vehicle positions) of the
     parts that are sent: the FIFO finish times of eqs. 21–22 as epigraph rows, the order kept by
     a_{π_{j−1}} + ORDER_GAP_S ≤ a_{π_j}; a vehicle not in a node's order sends nothing there.
-    For a feasible point the LP's completion times are the executed FIFO times exactly."""
-    b = branches(prob, cfg)
+    For a feasible point the LP's completion times are the executed FIFO times exactly.  ``b``:
+    ``branches(prob, cfg)`` when the caller has it."""
+    b = branches(prob, cfg) if b is None else b
     n = b.act.size
     GO, GU, GI, T, XI = (np.arange(n) + k * n for k in range(5))
     bs_order, uav_orders = orders
@@ -208,11 +238,11 @@ def build_fifo_lp(prob: OffloadProblem, orders: tuple[np.ndarray, list[np.ndarra
     tx = np.where(is_bs, b.tx_i[order], b.tx_u[order])
     w = np.where(is_bs, b.w_i[order], b.w_u[order])
     one = np.ones(k)
-    rows.add(np.stack([G, F], 1), np.stack([tx + w, -one], 1), -np.inf, 0.0)                         # F ≥ a + w
+    rows.add((G, F), (tx + w, -one), -np.inf, 0.0)                         # F ≥ a + w
     j = np.flatnonzero(~first)
-    rows.add(np.stack([G[j], F[j - 1], F[j]], 1), np.stack([w[j], one[j], -one[j]], 1), -np.inf, 0.0)  # F_j ≥ F_{j−1} + w_j
-    rows.add(np.stack([G[j - 1], G[j]], 1), np.stack([tx[j - 1], -tx[j]], 1), -np.inf, -ORDER_GAP_S)  # a_{j−1} + gap ≤ a_j
-    rows.add(np.stack([F, T[order]], 1), np.stack([one, -one], 1), -np.inf, 0.0)                     # T_m ≥ F_m
+    rows.add((G[j], F[j - 1], F[j]), (w[j], one[j], -one[j]), -np.inf, 0.0)  # F_j ≥ F_{j−1} + w_j
+    rows.add((G[j - 1], G[j]), (tx[j - 1], -tx[j]), -np.inf, -ORDER_GAP_S)  # a_{j−1} + gap ≤ a_j
+    rows.add((F, T[order]), (one, -one), -np.inf, 0.0)                     # T_m ≥ F_m
     lower, upper = _bounds(b, k)
     sent_i = np.zeros(n, bool)
     sent_i[bs_order] = True
