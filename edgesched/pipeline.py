@@ -9,6 +9,7 @@ call it, so they all schedule a slot the same way.  Everything that goes into th
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import time
 from dataclasses import dataclass, field
@@ -33,6 +34,7 @@ from edgesched.core.types import Allocation, Links, OffloadSolution, Outcome, Sl
 from edgesched.macro.checker import check
 from edgesched.macro.registry import POLICIES as MACRO
 from edgesched.model.channels import allocation_rates, dbm_to_w
+from edgesched.model.coverage import claim_from_mask, double_coverage
 from edgesched.model.energy import flight_energy
 from edgesched.model.links import ShadowState, compute_links
 from edgesched.model.queues import simulate
@@ -40,7 +42,9 @@ from edgesched.offload.queue_estimate import QueueEstimator
 from edgesched.offload.registry import POLICIES as OFFLOAD
 from edgesched.resources.mapping import uniform_allocation
 from edgesched.resources.registry import POLICIES as RESOURCES
+from edgesched.trajectory.guard import alternative
 from edgesched.trajectory.registry import POLICIES as TRAJECTORY
+from edgesched.trajectory.safety import MoveLimits
 
 REGISTRIES: dict[str, dict[str, str]] = {"trajectory": TRAJECTORY, "resources": RESOURCES, "offload": OFFLOAD,
                                          "macro": MACRO}
@@ -86,6 +90,18 @@ class ResourceFeedback:
     psi_drl: float
     next_inp: ResourceInput | None = None
     drl: "Candidate | None" = None     # the DRL candidate (LP(1) on ``alloc``): per-vehicle outcome of Ψ_drl
+
+
+@dataclass(frozen=True)
+class _Base:
+    """Steps 2–4b of a slot for one set of UAV positions (``Pipeline._through_lp1``)."""
+    links: Links
+    r_inp: ResourceInput
+    drl: Candidate
+    base: Candidate
+    candidates: list[Candidate]
+    guard_kept: str
+    lp_ms: list[float]
 
 
 @dataclass
@@ -138,6 +154,9 @@ class Pipeline:
         self.on_feedback: Callable[[ResourceFeedback], None] | None = getattr(self.resources, "observe", None)
         # resources.guard applies to a learned allocation (the baselines are the reference itself)
         self._guarded = cfg.resources.guard == "uniform" and getattr(self.resources, "name", "") == "ddpg"
+        # socp.guard applies to the variable-altitude SOCP (fixed-altitude variants pin z; MADQN is a baseline)
+        self._traj_guarded = cfg.socp.guard != "none" and getattr(self.trajectory, "name", "") == "socp"
+        self._limits = MoveLimits.from_config(cfg)
 
     # ------------------------------------------------------------------ helpers
     def _problem(self, inp: SlotInput, links: Links, alloc: Allocation, e_flight: float) -> tuple[OffloadProblem, np.ndarray]:
@@ -155,6 +174,42 @@ class Pipeline:
         lp_ms.append((time.perf_counter() - t0) * 1e3)
         return Candidate(label, alloc, rates, prob, sol, simulate(prob, sol.gamma, self.cfg, given_up=sol.given_up),
                          kept_actions)
+
+    def _through_lp1(self, inp: SlotInput, pos: np.ndarray, e_flight: float, shadow: ShadowState, by: str,
+                     lp_ms: list[float], timings: dict[str, float]) -> "_Base":
+        """Steps 2–4b for UAV positions ``pos``: links (the slot's channel draws; ``shadow`` is
+        stepped), the resources stage's allocation, LP(1) with Q̂ = historical averages, and
+        resources.guard's uniform candidate; ``base`` is the better one by ``by``."""
+        cfg = self.cfg
+        veh, size = inp.vehicles, inp.tasks.size_mb
+        t0 = time.perf_counter()
+        links = compute_links(veh.ids, veh.pos, size, pos, shadow, cfg, slot_rng(self.seed, inp.slot, "channel"))
+        timings["links"] = (time.perf_counter() - t0) * 1e3
+        # 3. resources (DDPG actor or a baseline)
+        t0 = time.perf_counter()
+        r_inp = ResourceInput(inp.slot, size, links, pos)
+        alloc = self.resources.allocate(r_inp)
+        timings["resources"] = (time.perf_counter() - t0) * 1e3
+        # 4. LP(1) with Q̂ = historical averages (iteration 0)
+        prob, rates = self._problem(inp, links, alloc, e_flight)
+        q_init = self.queues.initial(size, links.assoc)
+        drl = self._solve("drl", prob, rates, alloc, q_init, lp_ms)
+        candidates = [drl]
+        # 4b. resources.guard: the learned allocation judged by the slot's outcome against the
+        #     uniform mapping's (same LP(1), same Q̂, same ranking as the final choice); the
+        #     better one is the base the macro stage and LP(2) work on
+        base = drl
+        if self._guarded and int((size > 0).sum()) <= int(cfg.resources.guard_max_tasks):
+            t0 = time.perf_counter()
+            ualloc = uniform_allocation(size, links, cfg)
+            timings["guard"] = (time.perf_counter() - t0) * 1e3
+            uprob, urates = self._problem(inp, links, ualloc, e_flight)
+            uni = self._solve("uniform-guard", uprob, urates, ualloc, q_init, lp_ms)
+            candidates.append(uni)
+            if uni.rank(by) < drl.rank(by):
+                base = uni
+        guard_kept = "uniform" if base is not drl else ("actor" if len(candidates) > 1 else "unguarded")
+        return _Base(links, r_inp, drl, base, candidates, guard_kept, lp_ms)
 
     # ------------------------------------------------------------------ the slot
     def run_slot(self, inp: SlotInput, reported_uav_pos: np.ndarray | None = None,
@@ -177,41 +232,41 @@ class Pipeline:
         e_flight_u = flight_energy(prev_pos, new_pos, cfg)
         e_flight = float(e_flight_u.sum())
 
-        # 2. links (coverage, association Ψ, channels)
-        t0 = time.perf_counter()
-        links = compute_links(veh.ids, veh.pos, size, new_pos, self.shadow, cfg,
-                              slot_rng(self.seed, inp.slot, "channel"))
-        timings["links"] = (time.perf_counter() - t0) * 1e3
-
-        # 3. resources (DDPG actor or a baseline)
-        t0 = time.perf_counter()
-        r_inp = ResourceInput(inp.slot, size, links, new_pos)
-        alloc = self.resources.allocate(r_inp)
-        timings["resources"] = (time.perf_counter() - t0) * 1e3
-
-        # 4. LP(1) with Q̂ = historical averages (iteration 0)
-        lp_ms: list[float] = []
         by = cfg.pipeline.best_by
         if by == "auto":
             by = "successes" if cfg.lp.objective == "deadline" else "objective"
-        prob, rates = self._problem(inp, links, alloc, e_flight)
-        q_init = self.queues.initial(size, links.assoc)
-        drl = self._solve("drl", prob, rates, alloc, q_init, lp_ms)
-        candidates = [drl]
-        # 4b. resources.guard: the learned allocation judged by the slot's outcome against the
-        #     uniform mapping's (same LP(1), same Q̂, same ranking as the final choice); the
-        #     better one is the base the macro stage and LP(2) work on
-        base = drl
-        if self._guarded and int((size > 0).sum()) <= int(cfg.resources.guard_max_tasks):
+        lp_ms: list[float] = []
+
+        # 1b. socp.guard: the SOCP's plan judged by the slot's outcome against an alternative that
+        #     makes altitude pay (the plan at the ceiling), each through links → resources → LP(1)
+        #     (+ resources.guard) with the same channel draws and Q̂; the better base is kept.  The
+        #     alternative runs on a copy of the shadowing and first, so that every stage with state
+        #     (shadowing, a learning resources stage's pending transition) ends as the kept one left it
+        trajectory_kept = "unguarded"
+        alt_stage = None
+        if self._traj_guarded and int((size > 0).sum()) <= int(cfg.resources.guard_max_tasks):
             t0 = time.perf_counter()
-            ualloc = uniform_allocation(size, links, cfg)
-            timings["guard"] = (time.perf_counter() - t0) * 1e3
-            uprob, urates = self._problem(inp, links, ualloc, e_flight)
-            uni = self._solve("uniform-guard", uprob, urates, ualloc, q_init, lp_ms)
-            candidates.append(uni)
-            if uni.rank(by) < drl.rank(by):
-                base = uni
-        guard_kept = "uniform" if base is not drl else ("actor" if len(candidates) > 1 else "unguarded")
+            alt_pos, why = alternative(cfg.socp.guard, prev_pos, new_pos, self._limits, POS_DECIMALS)
+            trajectory_kept = why or "socp"
+            if alt_pos is not None:
+                alt_shadow = copy.deepcopy(self.shadow)
+                alt_e = float(flight_energy(prev_pos, alt_pos, cfg).sum())
+                alt_stage = self._through_lp1(inp, alt_pos, alt_e, alt_shadow, by, [], {})
+            timings["trajectory_guard"] = (time.perf_counter() - t0) * 1e3
+
+        # 2.–4b. links, resources (+ resources.guard), LP(1) on the SOCP's plan
+        st = self._through_lp1(inp, new_pos, e_flight, self.shadow, by, lp_ms, timings)
+        if alt_stage is not None:
+            if alt_stage.base.rank(by) < st.base.rank(by):
+                st, new_pos, e_flight, self.shadow = alt_stage, alt_pos, alt_e, alt_shadow
+                trajectory_kept = cfg.socp.guard
+                traj = dataclasses.replace(traj, pos=new_pos, covered=claim_from_mask(st.links.alpha),
+                                           info={**traj.info, "double_covered": double_coverage(st.links.alpha),
+                                                 "guard": cfg.socp.guard})
+                if self.on_feedback is not None:    # a learning stage: its pending state is the kept plan's
+                    self.resources.allocate(st.r_inp)
+        links, r_inp, drl, base, candidates, guard_kept = (st.links, st.r_inp, st.drl, st.base, st.candidates,
+                                                           st.guard_kept)
         alloc, prob, rates = base.alloc, base.problem, base.rates
 
         # 5. macro-adjustment of failed / surplus tasks
@@ -288,6 +343,7 @@ class Pipeline:
                                   macro, e_flight, timings, self.cfg, alloc=final.alloc, solution=final.solution,
                                   successes_without_macro=int(without_macro.outcome.success.sum()))
         metrics["resources_kept"] = guard_kept      # resources.guard: actor | uniform | unguarded
+        metrics["trajectory_kept"] = trajectory_kept  # socp.guard: socp | ceiling | same | unsafe | unguarded
         return SlotResult(inp.slot, inp.t, assignments, metrics, new_pos, traj, links, drl, final, macro, timings)
 
     # ------------------------------------------------------------------ carried state (checkpoints)

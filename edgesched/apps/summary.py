@@ -239,6 +239,11 @@ class Summary:
         if kept in ("actor", "uniform"):     # resources.guard compared the actor with the uniform mapping
             c["guard_slots"] += 1
             c["guard_uniform"] += int(kept == "uniform")
+        tkept = m.get("trajectory_kept")
+        if tkept in ("socp", "ceiling"):     # socp.guard compared the SOCP's plan with its alternative
+            c["trajectory_guard_slots"] += 1
+            c["trajectory_guard_kept"] += int(tkept != "socp")
+        c["trajectory_guard_unsafe"] += int(tkept == "unsafe")
         if "lp_milp" in m:                  # the offloading stage's MILP (lp.admission = milp | both)
             x = m["lp_milp"]
             c["lp_milp_runs"] += 1
@@ -287,6 +292,11 @@ class Summary:
             # resources.guard: slots compared, and those where the uniform mapping was kept over the actor's
             "guard_slots": int(c["guard_slots"]),
             "guard_uniform": int(c["guard_uniform"]),
+            # socp.guard: slots where the SOCP's plan was compared with the alternative, those where the
+            # alternative (e.g. the ceiling) was kept, and those whose alternative failed the safety check
+            "trajectory_guard_slots": int(c["trajectory_guard_slots"]),
+            "trajectory_guard_kept": int(c["trajectory_guard_kept"]),
+            "trajectory_guard_unsafe": int(c["trajectory_guard_unsafe"]),
             "mean_delay_s": sums["delay"].value / tasks if tasks else 0.0,
             "mean_normalized_delay": sums["norm"].value / tasks if tasks else 0.0,
             "energy_j": {k: mean(k) for k in ("flight", "compute", "comm")},

@@ -160,6 +160,8 @@ class Diagnostics:
         self.given_up: int | None = None
         self.guarded = 0            # slots where resources.guard compared the actor with the uniform mapping
         self.guard_uniform = 0      # … and kept the uniform mapping
+        self.traj_guarded = 0       # slots where socp.guard compared the SOCP's plan with its alternative
+        self.traj_alternative = 0   # … and kept the alternative (the ceiling)
         self.bound: list[dict[str, Any]] = []
 
     def add(self, res: Any) -> None:
@@ -195,6 +197,10 @@ class Diagnostics:
         if kept in ("actor", "uniform"):
             self.guarded += 1
             self.guard_uniform += int(kept == "uniform")
+        tkept = res.metrics.get("trajectory_kept")
+        if tkept in ("socp", "ceiling"):
+            self.traj_guarded += 1
+            self.traj_alternative += int(tkept != "socp")
         gu = res.metrics.get("given_up")
         if gu is not None:
             self.given_up = (self.given_up or 0) + (len(gu) if isinstance(gu, (list, tuple)) else int(gu))
@@ -227,6 +233,7 @@ class Diagnostics:
             "gap_served_to_bound": None, "bound_exact_share": None, "guided_success_rate": None,
             "guided_served_bit_share": None,
             "guard_uniform_share": self.guard_uniform / self.guarded if self.guarded else None,
+            "trajectory_guard_share": self.traj_alternative / self.traj_guarded if self.traj_guarded else None,
         }
         if self.given_up is not None:
             out["given_up_share"] = self.given_up / self.tasks if self.tasks else 0.0

@@ -28,7 +28,7 @@ EXTRA_COLUMNS = ("weighted_energy", "tasks", "slots", "mean_normalized_delay", "
                  "failed_dropped", "failed_no_link", "dropped_bs_mb", "dropped_uav_mb", "bound_success_rate",
                  "bound_served_bit_share", "gap_success_to_bound", "gap_served_to_bound", "bound_exact_share",
                  "given_up", "given_up_share", "overflow", "guided_success_rate", "guided_served_bit_share",
-                 "guard_uniform_share")
+                 "guard_uniform_share", "trajectory_guard_share")
 PER_SLOT_COLUMNS = ("method", "load_mb", "seed", "slot", "coverage_metric", "covered_vehicles", "altitude_sum_m",
                     "e_flight_j", "success_rate", "mean_delay_s", "objective", "tasks")
 STRING_COLUMNS = ("method", "trajectory", "resources", "offload", "macro", "config_hash", "overflow")
@@ -39,7 +39,8 @@ METRICS = ("success_rate", "mean_delay_s", "objective", "coverage_metric", "weig
            "trajectory_rejected_share", "trajectory_masked_share", "failed_late_uav", "failed_late_bs",
            "failed_dropped", "failed_no_link", "dropped_bs_mb", "dropped_uav_mb", "bound_success_rate",
            "bound_served_bit_share", "gap_success_to_bound", "gap_served_to_bound", "bound_exact_share",
-           "given_up", "given_up_share", "guided_success_rate", "guided_served_bit_share", "guard_uniform_share")
+           "given_up", "given_up_share", "guided_success_rate", "guided_served_bit_share", "guard_uniform_share",
+           "trajectory_guard_share")
 
 
 def aggregate(rows: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, dict[str, float]]]]:

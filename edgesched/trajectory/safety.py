@@ -105,3 +105,16 @@ def safe_fallback(own_prev: np.ndarray, others_xy: np.ndarray, limits: MoveLimit
         if not check_move(cand, own_prev, others_xy, p):
             return cand, True
     return hover, False
+
+
+def check_plan(pos: np.ndarray, prev: np.ndarray, limits: MoveLimits, tol: float = CHECK_TOL_M) -> list[str]:
+    """Violations of a whole slot's plan (``[uav]`` rows of ``pos`` from ``prev``): each UAV's
+    move checked by :func:`check_move` against the other UAVs' *new* horizontal positions
+    (the final, pairwise d_min of eq. 3).  Empty list: every move is safe."""
+    pos = np.asarray(pos, float).reshape(-1, 3)
+    prev = np.asarray(prev, float).reshape(-1, 3)
+    bad = []
+    for i in range(pos.shape[0]):
+        others = np.delete(pos, i, axis=0)[:, :2]
+        bad += [f"UAV {i}: {v}" for v in check_move(pos[i], prev[i], others, limits, tol)]
+    return bad
