@@ -28,6 +28,7 @@ from edgesched.eval.methods import parse_methods
 
 KEYS = ("success_rate", "objective", "served_bit_share", "covered_vehicles", "double_covered", "uav_share", "local_share",
         "mean_t_uav_s", "mean_t_local_s")
+SHARES = ("guard_uniform_share", "trajectory_guard_share")   # None where the guard did not run
 
 
 def parse_loads(text: str) -> dict[str, list[float]]:
@@ -78,7 +79,8 @@ def main() -> int:
                         res = run_cell(Cell(mid, choice, ld, seed, nv, nu), tr, cfg, None)
                         r = res["row"]
                         rows.append({"fleet": fleet, "load": ld, "seed": seed, "method": mid, "variant": vname,
-                                     **{k: r[k] for k in KEYS}, "wall_s": round(res["wall_s"], 2)})
+                                     **{k: r[k] for k in KEYS}, "wall_s": round(res["wall_s"], 2),
+                                     **{k: r.get(k) for k in SHARES}})
                         print(f"{fleet} {ld:g} {seed} {mid} {vname}: succ {r['success_rate']:.4f} obj "
                               f"{r['objective']:.3f} share {r['served_bit_share']:.4f} ({res['wall_s']:.0f} s)",
                               file=sys.stderr, flush=True)

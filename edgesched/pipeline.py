@@ -42,7 +42,7 @@ from edgesched.offload.queue_estimate import QueueEstimator
 from edgesched.offload.registry import POLICIES as OFFLOAD
 from edgesched.resources.mapping import uniform_allocation
 from edgesched.resources.registry import POLICIES as RESOURCES
-from edgesched.trajectory.guard import alternative
+from edgesched.trajectory.guard import alternatives
 from edgesched.trajectory.registry import POLICIES as TRAJECTORY
 from edgesched.trajectory.safety import MoveLimits
 
@@ -243,28 +243,31 @@ class Pipeline:
         #     alternative runs on a copy of the shadowing and first, so that every stage with state
         #     (shadowing, a learning resources stage's pending transition) ends as the kept one left it
         trajectory_kept = "unguarded"
-        alt_stage = None
+        alts: list[tuple[str, np.ndarray, float, ShadowState, _Base]] = []
+        guard_unsafe = 0
         if self._traj_guarded and int((size > 0).sum()) <= int(cfg.resources.guard_max_tasks):
             t0 = time.perf_counter()
-            alt_pos, why = alternative(cfg.socp.guard, prev_pos, new_pos, self._limits, POS_DECIMALS)
-            trajectory_kept = why or "socp"
-            if alt_pos is not None:
+            plans, n_same, guard_unsafe = alternatives(cfg.socp.guard, prev_pos, new_pos, self._limits, POS_DECIMALS)
+            trajectory_kept = "socp" if plans else ("unsafe" if guard_unsafe else "same")
+            for label, alt_pos in plans:
                 alt_shadow = copy.deepcopy(self.shadow)
                 alt_e = float(flight_energy(prev_pos, alt_pos, cfg).sum())
-                alt_stage = self._through_lp1(inp, alt_pos, alt_e, alt_shadow, by, [], {})
+                alts.append((label, alt_pos, alt_e, alt_shadow,
+                             self._through_lp1(inp, alt_pos, alt_e, alt_shadow, by, [], {})))
             timings["trajectory_guard"] = (time.perf_counter() - t0) * 1e3
 
         # 2.–4b. links, resources (+ resources.guard), LP(1) on the SOCP's plan
         st = self._through_lp1(inp, new_pos, e_flight, self.shadow, by, lp_ms, timings)
-        if alt_stage is not None:
-            if alt_stage.base.rank(by) < st.base.rank(by):
-                st, new_pos, e_flight, self.shadow = alt_stage, alt_pos, alt_e, alt_shadow
-                trajectory_kept = cfg.socp.guard
+        if alts:
+            label, alt_pos, alt_e, alt_shadow, alt_st = min(alts, key=lambda a: a[4].base.rank(by))
+            if alt_st.base.rank(by) < st.base.rank(by):       # ties: the SOCP's plan
+                st, new_pos, e_flight, self.shadow = alt_st, alt_pos, alt_e, alt_shadow
+                trajectory_kept = label
                 traj = dataclasses.replace(traj, pos=new_pos, covered=claim_from_mask(st.links.alpha),
                                            info={**traj.info, "double_covered": double_coverage(st.links.alpha),
-                                                 "guard": cfg.socp.guard})
-                if self.on_feedback is not None:    # a learning stage: its pending state is the kept plan's
-                    self.resources.allocate(st.r_inp)
+                                                 "guard": label})
+                if self.on_feedback is not None:    # a learning stage stores its state at allocate():
+                    self.resources.allocate(st.r_inp)   # the SOCP's plan ran last, make it the kept plan's
         links, r_inp, drl, base, candidates, guard_kept = (st.links, st.r_inp, st.drl, st.base, st.candidates,
                                                            st.guard_kept)
         alloc, prob, rates = base.alloc, base.problem, base.rates
@@ -343,7 +346,8 @@ class Pipeline:
                                   macro, e_flight, timings, self.cfg, alloc=final.alloc, solution=final.solution,
                                   successes_without_macro=int(without_macro.outcome.success.sum()))
         metrics["resources_kept"] = guard_kept      # resources.guard: actor | uniform | unguarded
-        metrics["trajectory_kept"] = trajectory_kept  # socp.guard: socp | ceiling | same | unsafe | unguarded
+        metrics["trajectory_kept"] = trajectory_kept  # socp.guard: socp | up | down | same | unsafe | unguarded
+        metrics["trajectory_guard_unsafe"] = int(guard_unsafe)   # alternatives that failed the safety check
         return SlotResult(inp.slot, inp.t, assignments, metrics, new_pos, traj, links, drl, final, macro, timings)
 
     # ------------------------------------------------------------------ carried state (checkpoints)

@@ -240,10 +240,10 @@ class Summary:
             c["guard_slots"] += 1
             c["guard_uniform"] += int(kept == "uniform")
         tkept = m.get("trajectory_kept")
-        if tkept in ("socp", "ceiling"):     # socp.guard compared the SOCP's plan with its alternative
+        if tkept in ("socp", "up", "down"):     # socp.guard compared the SOCP's plan with its alternative
             c["trajectory_guard_slots"] += 1
             c["trajectory_guard_kept"] += int(tkept != "socp")
-        c["trajectory_guard_unsafe"] += int(tkept == "unsafe")
+        c["trajectory_guard_unsafe"] += int(m.get("trajectory_guard_unsafe", 0))
         if "lp_milp" in m:                  # the offloading stage's MILP (lp.admission = milp | both)
             x = m["lp_milp"]
             c["lp_milp_runs"] += 1
@@ -292,8 +292,8 @@ class Summary:
             # resources.guard: slots compared, and those where the uniform mapping was kept over the actor's
             "guard_slots": int(c["guard_slots"]),
             "guard_uniform": int(c["guard_uniform"]),
-            # socp.guard: slots where the SOCP's plan was compared with the alternative, those where the
-            # alternative (e.g. the ceiling) was kept, and those whose alternative failed the safety check
+            # socp.guard: slots where the SOCP's plan was compared with an alternative, those where an
+            # alternative (up / down) was kept, and the alternatives that failed the safety check
             "trajectory_guard_slots": int(c["trajectory_guard_slots"]),
             "trajectory_guard_kept": int(c["trajectory_guard_kept"]),
             "trajectory_guard_unsafe": int(c["trajectory_guard_unsafe"]),

@@ -295,9 +295,10 @@ class SocpConfig:
     guard: str = c("none", IMPL + " (issue 22): the SOCP's plan judged by the slot's outcome, as resources.guard judges "
                    "the actor; measured on training seeds 400-402 and fresh seeds 9300-9302 (docs/trajectory.md)", "",
                    "ceiling: each slot (up to resources.guard_max_tasks active tasks) the SOCP's horizontal plan at the "
-                   "highest altitude reachable this slot (min(z_max, z + l_max^v), flight limits and d_min checked) is a "
-                   "second candidate through links, resources, LP(1) and FIFO execution (flight energy included); the "
-                   "better by pipeline.best_by is kept; none: always the SOCP's plan")
+                   "highest altitude reachable this slot (min(z_max, z + l_max^v)) is a second candidate through links, "
+                   "resources, LP(1) and FIFO execution (flight energy included), the better by pipeline.best_by is kept; "
+                   "vertical: the plan at the lowest reachable altitude (max(z_min, z − l_max^v)) too; an alternative "
+                   "that fails the move-safety check is no candidate; none: always the SOCP's plan")
     service_capacity_factor: float = c(4.5, TUNED + " (pipeline score, 16 draws: 1-2 cover too few vehicles, the LP "
                                        "splits each task over local, BS and UAV)", "", "objective = service: a UAV's servable load = this × f_u Δt / c "
                                        "(its compute capacity per slot, eq. con_uav_cap)", lo=0, lo_open=True)
@@ -1038,7 +1039,7 @@ def validate(cfg: Config) -> None:
         (cfg.llm.prefix_reuse in ("trim", "restore"), "llm.prefix_reuse must be 'trim' or 'restore'"),
         (cfg.socp.sensing in ("cell", "local"), "socp.sensing must be 'cell' or 'local'"),
         (cfg.socp.objective in ("rt", "service"), "socp.objective must be 'rt' or 'service'"),
-        (cfg.socp.guard in ("ceiling", "none"), "socp.guard must be 'ceiling' or 'none'"),
+        (cfg.socp.guard in ("ceiling", "vertical", "none"), "socp.guard must be 'ceiling', 'vertical' or 'none'"),
         (cfg.llm.example_writer in ("pattern", "teacher"), "llm.example_writer must be 'pattern' or 'teacher'"),
         (cfg.llm.requantize in ("", "IQ4_NL", "Q4_0", "Q8_0"), "llm.requantize must be '', 'IQ4_NL', 'Q4_0' or 'Q8_0'"),
         (cfg.lp.capacity_factor > 0, "lp.capacity_factor must be > 0"),

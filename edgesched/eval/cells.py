@@ -198,7 +198,7 @@ class Diagnostics:
             self.guarded += 1
             self.guard_uniform += int(kept == "uniform")
         tkept = res.metrics.get("trajectory_kept")
-        if tkept in ("socp", "ceiling"):
+        if tkept in ("socp", "up", "down"):
             self.traj_guarded += 1
             self.traj_alternative += int(tkept != "socp")
         gu = res.metrics.get("given_up")

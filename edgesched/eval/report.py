@@ -28,7 +28,7 @@ TABLES = (
     ("gap_served_to_bound", "Gap to the upper bound: served-bit share (bound − method)", "{:.4f}"),
     ("given_up_share", "Tasks given up deliberately by the offloading stage (share of tasks)", "{:.4f}"),
     ("guard_uniform_share", "Slots where resources.guard kept the uniform mapping over the DDPG actor's (share of guarded slots)", "{:.3f}"),
-    ("trajectory_guard_share", "Slots where socp.guard kept the alternative (the ceiling) over the SOCP's plan (share of guarded slots)", "{:.3f}"),
+    ("trajectory_guard_share", "Slots where socp.guard kept an alternative (the plan raised or lowered) over the SOCP's plan (share of guarded slots)", "{:.3f}"),
     ("macro_kept_share", "Kept-adjustment share (slots whose macro-adjusted allocation was published / macro calls)", "{:.3f}"),
     ("macro_llm_decisions", "Slots decided by the LLM itself (per trace)", "{:.1f}"),
     ("macro_fallbacks", "LLM fallbacks to the heuristic (per trace; by reason in the cells' summaries)", "{:.1f}"),

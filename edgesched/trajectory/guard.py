@@ -16,7 +16,8 @@ import numpy as np
 
 from edgesched.trajectory.safety import MoveLimits, check_plan
 
-GUARDS = ("ceiling", "none")
+GUARDS = ("ceiling", "vertical", "none")
+DIRECTIONS = {"ceiling": ("up",), "vertical": ("up", "down")}
 
 
 def ceiling_plan(prev: np.ndarray, planned: np.ndarray, limits: MoveLimits) -> np.ndarray:
@@ -29,16 +30,34 @@ def ceiling_plan(prev: np.ndarray, planned: np.ndarray, limits: MoveLimits) -> n
     return out
 
 
-def alternative(kind: str, prev: np.ndarray, planned: np.ndarray, limits: MoveLimits,
-                decimals: int) -> tuple[np.ndarray | None, str]:
-    """The guard's alternative plan (rounded to ``decimals`` like a commanded position) and
-    why there is none: ``(pos, "")``; ``(None, "same")`` — it equals the plan;
-    ``(None, "unsafe")`` — it fails the safety check."""
-    if kind != "ceiling":
+def floor_plan(prev: np.ndarray, planned: np.ndarray, limits: MoveLimits) -> np.ndarray:
+    """``planned`` with every UAV's altitude lowered to max(z_min, z_prev − l_max^v) plus the
+    margin (never above the plan's own altitude); x, y unchanged."""
+    prev = np.asarray(prev, float).reshape(-1, 3)
+    out = np.array(planned, float, copy=True).reshape(-1, 3)
+    low = np.maximum(limits.z_min + limits.margin, prev[:, 2] - limits.l_max_v + limits.margin)
+    out[:, 2] = np.minimum(out[:, 2], low)
+    return out
+
+
+def alternatives(kind: str, prev: np.ndarray, planned: np.ndarray, limits: MoveLimits,
+                 decimals: int) -> tuple[list[tuple[str, np.ndarray]], int, int]:
+    """The guard's alternative plans as (label, positions rounded to ``decimals`` like a
+    commanded position): ``ceiling`` — "up" (:func:`ceiling_plan`); ``vertical`` — "up" and
+    "down" (:func:`floor_plan`).  An alternative equal to the plan or to an earlier one is
+    dropped (``same``), one that fails the safety check too (``unsafe``).  Returns
+    (alternatives, same, unsafe)."""
+    if kind not in DIRECTIONS:
         raise ValueError(f"socp.guard {kind!r}: choose one of {', '.join(GUARDS)}")
-    alt = np.round(ceiling_plan(prev, planned, limits), decimals)
-    if np.array_equal(alt, np.asarray(planned, float)):
-        return None, "same"
-    if check_plan(alt, prev, limits):
-        return None, "unsafe"
-    return alt, ""
+    planned = np.asarray(planned, float)
+    out: list[tuple[str, np.ndarray]] = []
+    same = unsafe = 0
+    for d in DIRECTIONS[kind]:
+        alt = np.round((ceiling_plan if d == "up" else floor_plan)(prev, planned, limits), decimals)
+        if np.array_equal(alt, planned) or any(np.array_equal(alt, a) for _, a in out):
+            same += 1
+        elif check_plan(alt, prev, limits):
+            unsafe += 1
+        else:
+            out.append((d, alt))
+    return out, same, unsafe
