@@ -260,7 +260,11 @@ class Pipeline:
         st = self._through_lp1(inp, new_pos, e_flight, self.shadow, by, lp_ms, timings)
         if alts:
             label, alt_pos, alt_e, alt_shadow, alt_st = min(alts, key=lambda a: a[4].base.rank(by))
-            if alt_st.base.rank(by) < st.base.rank(by):       # ties: the SOCP's plan
+            if cfg.socp.guard_keep == "successes":             # more tasks on time, not only a lower objective
+                better = int(alt_st.base.outcome.success.sum()) > int(st.base.outcome.success.sum())
+            else:
+                better = alt_st.base.rank(by) < st.base.rank(by)   # ties: the SOCP's plan
+            if better:
                 st, new_pos, e_flight, self.shadow = alt_st, alt_pos, alt_e, alt_shadow
                 trajectory_kept = label
                 traj = dataclasses.replace(traj, pos=new_pos, covered=claim_from_mask(st.links.alpha),

@@ -25,8 +25,8 @@ CHOICE = StageChoice(trajectory="socp", resources="ddpg", offload="lp", macro="n
 OPTS = {"resources": {"learn": False}}
 
 
-def cfg_with(guard: str) -> Config:
-    return dataclasses.replace(CFG, socp=dataclasses.replace(CFG.socp, guard=guard))
+def cfg_with(guard: str, keep: str = "best_by") -> Config:
+    return dataclasses.replace(CFG, socp=dataclasses.replace(CFG.socp, guard=guard, guard_keep=keep))
 
 
 def slots(n=8, vehicles=30, uavs=3, load_mb=40.0, seed=100):
@@ -82,17 +82,21 @@ def test_config_accepts_only_known_guards():
     assert load(None, ["socp.guard=vertical"]).socp.guard == "vertical"
     with pytest.raises(ConfigError, match="socp.guard"):
         load(None, ["socp.guard=sky"])
+    assert load(None, []).socp.guard_keep == "successes"
+    with pytest.raises(ConfigError, match="socp.guard_keep"):
+        load(None, ["socp.guard_keep=energy"])
 
 
 # ---------------------------------------------------------------- in the pipeline
-@pytest.mark.parametrize("mode", ["ceiling", "vertical"])
-def test_guard_never_ends_a_slot_worse_than_the_unguarded_plan(trace, mode):
+@pytest.mark.parametrize("mode,keep", [("ceiling", "best_by"), ("vertical", "best_by"), ("vertical", "successes")])
+def test_guard_never_ends_a_slot_worse_than_the_unguarded_plan(trace, mode, keep):
     """Slot by slot from the guarded run's own state: the unguarded pipeline restored from the same
     checkpoint runs the same slot; the guarded slot ranks no worse by pipeline.best_by, its
     positions pass the safety check, and a kept alternative is the SOCP's plan raised / lowered."""
-    g = Pipeline(cfg_with(mode), CHOICE, seed=3, stage_options=OPTS)
+    g = Pipeline(cfg_with(mode, keep), CHOICE, seed=3, stage_options=OPTS)
     kept = []
-    for inp in trace:
+    # keep = successes acts only where a move puts more tasks on time: a fuller fleet (50 × 5 at 50 Mb)
+    for inp in (trace if keep == "best_by" else slots(10, vehicles=50, uavs=5, load_mb=50.0)):
         before = json.loads(json.dumps(g.state()))
         prev = None if g.uav_pos is None else g.uav_pos.copy()
         u = Pipeline(cfg_with("none"), CHOICE, seed=3, stage_options=OPTS)
@@ -111,6 +115,8 @@ def test_guard_never_ends_a_slot_worse_than_the_unguarded_plan(trace, mode):
             dz = sign * (rg.uav_pos[:, 2] - ru.uav_pos[:, 2])
             assert np.all(dz >= 0) and np.any(dz > 0)
             assert rg.final.rank("successes") < ru.final.rank("successes")
+            if keep == "successes":
+                assert rg.metrics["successes"] > ru.metrics["successes"]
             assert rg.metrics["energy_j"]["flight"] != ru.metrics["energy_j"]["flight"]   # its own flight energy
             assert rg.assignments["uavs"][0]["z"] == pytest.approx(rg.uav_pos[0, 2])
         else:
@@ -118,9 +124,11 @@ def test_guard_never_ends_a_slot_worse_than_the_unguarded_plan(trace, mode):
             assert rg.assignments["vehicles"] == ru.assignments["vehicles"]
         # the shadowing does not depend on the UAVs: the kept candidate's is the unguarded one's
         assert g.shadow.state() == u.shadow.state()
-    assert "up" in kept and "socp" in kept, kept
-    if mode == "vertical":
-        assert "down" in kept, kept
+    assert "socp" in kept and set(kept) & {"up", "down"}, kept
+    if keep == "best_by":
+        assert "up" in kept, kept
+        if mode == "vertical":
+            assert "down" in kept, kept
 
 
 def test_guarded_runs_are_deterministic_and_survive_a_restart(trace):
