@@ -260,8 +260,11 @@ class Pipeline:
         st = self._through_lp1(inp, new_pos, e_flight, self.shadow, by, lp_ms, timings)
         if alts:
             label, alt_pos, alt_e, alt_shadow, alt_st = min(alts, key=lambda a: a[4].base.rank(by))
+            more = int(alt_st.base.outcome.success.sum()) > int(st.base.outcome.success.sum())
             if cfg.socp.guard_keep == "successes":             # more tasks on time, not only a lower objective
-                better = int(alt_st.base.outcome.success.sum()) > int(st.base.outcome.success.sum())
+                better = more
+            elif cfg.socp.guard_keep == "dominates":           # more on time at no higher objective
+                better = more and float(alt_st.base.outcome.objective) <= float(st.base.outcome.objective)
             else:
                 better = alt_st.base.rank(by) < st.base.rank(by)   # ties: the SOCP's plan
             if better:

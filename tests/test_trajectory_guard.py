@@ -85,17 +85,19 @@ def test_config_accepts_only_known_guards():
     assert load(None, []).socp.guard_keep == "successes"
     with pytest.raises(ConfigError, match="socp.guard_keep"):
         load(None, ["socp.guard_keep=energy"])
+    assert load(None, ["socp.guard_keep=dominates"]).socp.guard_keep == "dominates"
 
 
 # ---------------------------------------------------------------- in the pipeline
-@pytest.mark.parametrize("mode,keep", [("ceiling", "best_by"), ("vertical", "best_by"), ("vertical", "successes")])
+@pytest.mark.parametrize("mode,keep", [("ceiling", "best_by"), ("vertical", "best_by"), ("vertical", "successes"),
+                                       ("vertical", "dominates")])
 def test_guard_never_ends_a_slot_worse_than_the_unguarded_plan(trace, mode, keep):
     """Slot by slot from the guarded run's own state: the unguarded pipeline restored from the same
     checkpoint runs the same slot; the guarded slot ranks no worse by pipeline.best_by, its
     positions pass the safety check, and a kept alternative is the SOCP's plan raised / lowered."""
     g = Pipeline(cfg_with(mode, keep), CHOICE, seed=3, stage_options=OPTS)
     kept = []
-    # keep = successes acts only where a move puts more tasks on time: a fuller fleet (50 × 5 at 50 Mb)
+    # keep = successes | dominates acts only where a move puts more tasks on time: a fuller fleet (50 × 5 at 50 Mb)
     for inp in (trace if keep == "best_by" else slots(10, vehicles=50, uavs=5, load_mb=50.0)):
         before = json.loads(json.dumps(g.state()))
         prev = None if g.uav_pos is None else g.uav_pos.copy()
@@ -115,8 +117,10 @@ def test_guard_never_ends_a_slot_worse_than_the_unguarded_plan(trace, mode, keep
             dz = sign * (rg.uav_pos[:, 2] - ru.uav_pos[:, 2])
             assert np.all(dz >= 0) and np.any(dz > 0)
             assert rg.final.rank("successes") < ru.final.rank("successes")
-            if keep == "successes":
+            if keep in ("successes", "dominates"):
                 assert rg.metrics["successes"] > ru.metrics["successes"]
+            if keep == "dominates":
+                assert rg.metrics["objective"] <= ru.metrics["objective"]
             assert rg.metrics["energy_j"]["flight"] != ru.metrics["energy_j"]["flight"]   # its own flight energy
             assert rg.assignments["uavs"][0]["z"] == pytest.approx(rg.uav_pos[0, 2])
         else:

@@ -302,8 +302,9 @@ class SocpConfig:
     guard_keep: str = c("successes", IMPL + " (issue 22): measured on training seeds 400-402 (docs/trajectory.md): with "
                         "best_by the guard took moves that won their slot's objective by flight energy alone (a descent "
                         "recovers energy the next climb pays back) and lost over the run at 30 Mb", "",
-                        "socp.guard: when an alternative replaces the SOCP's plan — successes: only with more tasks on "
-                        "time; best_by: whenever it ranks better by pipeline.best_by (fewer on time never)")
+                        "socp.guard: when an alternative replaces the SOCP's plan — dominates: more tasks on time at an "
+                        "objective no higher; successes: more tasks on time; best_by: whenever it ranks better by "
+                        "pipeline.best_by (fewer on time never)")
     service_capacity_factor: float = c(4.5, TUNED + " (pipeline score, 16 draws: 1-2 cover too few vehicles, the LP "
                                        "splits each task over local, BS and UAV)", "", "objective = service: a UAV's servable load = this × f_u Δt / c "
                                        "(its compute capacity per slot, eq. con_uav_cap)", lo=0, lo_open=True)
@@ -1045,7 +1046,8 @@ def validate(cfg: Config) -> None:
         (cfg.socp.sensing in ("cell", "local"), "socp.sensing must be 'cell' or 'local'"),
         (cfg.socp.objective in ("rt", "service"), "socp.objective must be 'rt' or 'service'"),
         (cfg.socp.guard in ("ceiling", "vertical", "none"), "socp.guard must be 'ceiling', 'vertical' or 'none'"),
-        (cfg.socp.guard_keep in ("successes", "best_by"), "socp.guard_keep must be 'successes' or 'best_by'"),
+        (cfg.socp.guard_keep in ("dominates", "successes", "best_by"),
+         "socp.guard_keep must be 'dominates', 'successes' or 'best_by'"),
         (cfg.llm.example_writer in ("pattern", "teacher"), "llm.example_writer must be 'pattern' or 'teacher'"),
         (cfg.llm.requantize in ("", "IQ4_NL", "Q4_0", "Q8_0"), "llm.requantize must be '', 'IQ4_NL', 'Q4_0' or 'Q8_0'"),
         (cfg.lp.capacity_factor > 0, "lp.capacity_factor must be > 0"),
