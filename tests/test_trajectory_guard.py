@@ -82,7 +82,6 @@ def test_config_accepts_only_known_guards():
     assert load(None, ["socp.guard=vertical"]).socp.guard == "vertical"
     with pytest.raises(ConfigError, match="socp.guard"):
         load(None, ["socp.guard=sky"])
-    assert load(None, []).socp.guard_keep == "successes"
     with pytest.raises(ConfigError, match="socp.guard_keep"):
         load(None, ["socp.guard_keep=energy"])
     assert load(None, ["socp.guard_keep=dominates"]).socp.guard_keep == "dominates"

@@ -299,12 +299,13 @@ class SocpConfig:
                    "resources, LP(1) and FIFO execution (flight energy included), the better by pipeline.best_by is kept; "
                    "vertical: the plan at the lowest reachable altitude (max(z_min, z − l_max^v)) too; an alternative "
                    "that fails the move-safety check is no candidate; none: always the SOCP's plan")
-    guard_keep: str = c("successes", IMPL + " (issue 22): measured on training seeds 400-402 (docs/trajectory.md): with "
-                        "best_by the guard took moves that won their slot's objective by flight energy alone (a descent "
-                        "recovers energy the next climb pays back) and lost over the run at 30 Mb", "",
+    guard_keep: str = c("dominates", IMPL + " (issue 22): measured on training seeds 400-402 (docs/trajectory.md): "
+                        "best_by took moves that won their slot by flight energy alone (a descent recovers energy the next "
+                        "climb pays back) and lost at 30 Mb over a run; successes raised the objective at 100 × 10, 80 Mb "
+                        "(seed 400); dominates was as good or better than none at every 50 × 5 load", "",
                         "socp.guard: when an alternative replaces the SOCP's plan — dominates: more tasks on time at an "
                         "objective no higher; successes: more tasks on time; best_by: whenever it ranks better by "
-                        "pipeline.best_by (fewer on time never)")
+                        "pipeline.best_by")
     service_capacity_factor: float = c(4.5, TUNED + " (pipeline score, 16 draws: 1-2 cover too few vehicles, the LP "
                                        "splits each task over local, BS and UAV)", "", "objective = service: a UAV's servable load = this × f_u Δt / c "
                                        "(its compute capacity per slot, eq. con_uav_cap)", lo=0, lo_open=True)
