@@ -292,8 +292,10 @@ class SocpConfig:
                                     lo=0, hi=1)
     service_residual_masking: bool = c(True, IMPL, "", "objective = service: mask by the share of a vehicle's load the "
                                        "earlier UAVs cannot serve (false: the paper's masking of every covered vehicle)")
-    guard: str = c("none", IMPL + " (issue 22): the SOCP's plan judged by the slot's outcome, as resources.guard judges "
-                   "the actor; measured on training seeds 400-402 and fresh seeds 9300-9302 (docs/trajectory.md)", "",
+    guard: str = c("vertical", IMPL + " (issue 22): the SOCP's plan judged by the slot's outcome, as resources.guard "
+                   "judges the actor; measured on training seeds 400-402 and fresh seeds 9300-9302 (docs/trajectory.md): "
+                   "as good or better on success and objective at every 50 × 5 load, more tasks on time at every 100 × 10 "
+                   "load (objective +0.5 % at 60 Mb, −4 % at 70 and 80 Mb)", "",
                    "ceiling: each slot (up to resources.guard_max_tasks active tasks) the SOCP's horizontal plan at the "
                    "highest altitude reachable this slot (min(z_max, z + l_max^v)) is a second candidate through links, "
                    "resources, LP(1) and FIFO execution (flight energy included), the better by pipeline.best_by is kept; "
