@@ -370,7 +370,7 @@ def test_dropped_at_stop_counts_every_slot_queued_at_sigterm(trace, procs, tmp_p
     assert procs.wait("serve", serve, 60) == 0, procs.log("serve")
     sj = json.loads((tmp_path / "serve.json").read_text())
     st = sj["status"]
-    assert st["queue_dropped"] == 0 and st["slots_dropped"] == 0 and st["errors_total"] == 0
+    assert st["queue_dropped"] == 0 and st["slots_dropped"] == 0 and st["errors_total"] == 0, (st["errors"], st["late_parts"])
     assert sj["dropped_at_stop"] > 0, "the daemon kept up with the burst: nothing was queued at SIGTERM"
     assert sj["slots"] + sj["dropped_at_stop"] == n
     notify.close()

@@ -48,7 +48,9 @@ def test_examples_come_from_a_training_trace_and_use_the_rows_of_their_data():
     head = text.splitlines()[0]
     assert f"seed {CFG.llm.example_seed}," in head and CFG.llm.example_seed < CFG.eval.seed_base
     exs = parse_examples(text)
-    assert len(exs) == CFG.llm.n_examples
+    # llm.n_examples at most: the generator picks among the slots whose best answer gains enough
+    # (its header names each pick), fewer when the trace has fewer such slots
+    assert 2 <= len(exs) <= CFG.llm.n_examples and len(exs) == len(re.findall(r"slot \d+ \(", head))
     answers = set()
     for ex in exs:
         rows = ex.data.split("\n")

@@ -36,3 +36,7 @@ def llm_examples(config_path: str | None, overrides: tuple[str, ...], out: str |
         examples, meta = build_examples(cfg, n, seed, load_mb, slots, progress=lambda _s: bar.update(1))
     write_examples(path, examples, meta)
     click.echo(f"wrote {len(examples)} examples to {path}: " + json.dumps(meta["picked"]))
+    want = int(cfg.llm.n_examples if n is None else n)
+    if len(examples) < want:
+        click.echo(f"note: {len(examples)} of {want} examples — only {len(examples)} of the trace's {slots} slots have an "
+                   "answer that gains enough; --slots gives the generator more to choose from", err=True)

@@ -521,7 +521,7 @@ class LlmConfig:
                           "prefix from the KV cache; restore = load the saved prefix state (the first call always does)")
     jump_forward: bool = c(True, IMPL + ": grammar-forced text (keys, punctuation, enum tails) is injected, not decoded", "",
                            "jump-forward decoding: forced tokens evaluated in one batch with each sampled token")
-    n_examples: int = c(6, IMPL, "", "few-shot examples (``edgesched llm-examples``)", hi=64)
+    n_examples: int = c(6, IMPL, "", "few-shot examples at most (``edgesched llm-examples``: fewer when the trace has fewer slots whose answer gains enough)", hi=64)
     example_seed: int = c(900, IMPL + ": a training seed (eval.seed_base and the bundled traces are never used)", "",
                           "generator seed of the trace the few-shot examples are drawn from")
     example_writer: str = c("teacher", IMPL + ": the answers differ with the rows, so the model must read them (docs/llm.md)", "",
