@@ -46,6 +46,14 @@ def pct(xs: list[float]) -> dict[str, float]:
             "mean": float(a.mean()), "n": int(a.size)}
 
 
+def print_table(hdr: str, lines: list[str]) -> None:
+    """A benchmark's table: the header, a rule as wide, one line per row."""
+    print(hdr)
+    print("-" * len(hdr))
+    for line in lines:
+        print(line)
+
+
 def write_rows(path: str, rows: list[dict], note: str = "times under that contention") -> None:
     """Print the load average, write ``{"rows", "loadavg", "command"}`` to ``path`` and say so."""
     print(f"load average {os.getloadavg()[0]:.2f} ({note})")

@@ -2,7 +2,7 @@
 guard, interleaved slot by slot in one process (each pipeline keeps its own state).
 
     python benchmarks/trajectory_guard.py [--fleets 50x5:50,100x10:70] [--seed 400] [--slots 30]
-        [--guard vertical] [--keep successes] [--json benchmarks/results/trajectory_guard.json]
+        [--guard vertical] [--keep dominates] [--json benchmarks/results/trajectory_guard.json]
 
 Training seeds only (100 … 999).  Per fleet and setting: medians over slots of the slot's wall
 time (``latency_ms["slot"]``), of the guard's own part (``latency_ms["trajectory_guard"]``)
@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _procs import print_table  # noqa: E402 (benchmarks/ is on sys.path)
 
 from edgesched.core.config import load
 from edgesched.eval.cells import ensure_trace, trace_path
@@ -34,7 +35,7 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=400)
     ap.add_argument("--slots", type=int, default=30)
     ap.add_argument("--guard", default="vertical")
-    ap.add_argument("--keep", default="successes")
+    ap.add_argument("--keep", default="dominates")
     ap.add_argument("--method", default="drl-resource")
     ap.add_argument("--artifacts", default="/tmp/trajectory_guard_bench")
     ap.add_argument("--json", default="benchmarks/results/trajectory_guard.json")
@@ -76,12 +77,9 @@ def main() -> int:
         g["cpu_ratio"] = g["cpu_ms_p50"] / n["cpu_ms_p50"]
     hdr = (f"{'fleet':<7} {'load':>5} {'setting':<10} {'slot ms p50':>11} {'guard ms':>9} {'cpu ms p50':>10} "
            f"{'cpu ×':>6} {'success':>8} {'objective':>10} {'alt kept':>8}")
-    print(hdr)
-    print("-" * len(hdr))
-    for r in rows:
-        print(f"{r['fleet']:<7} {r['load_mb']:>5g} {r['setting']:<10} {r['slot_ms_p50']:>11.1f} {r['guard_ms_p50']:>9.1f} "
-              f"{r['cpu_ms_p50']:>10.1f} {r.get('cpu_ratio', 1.0):>6.2f} {r['success_rate']:>8.4f} {r['objective']:>10.3f} "
-              f"{r['kept_share']:>8.2f}")
+    print_table(hdr, [f"{r['fleet']:<7} {r['load_mb']:>5g} {r['setting']:<10} {r['slot_ms_p50']:>11.1f} "
+                      f"{r['guard_ms_p50']:>9.1f} {r['cpu_ms_p50']:>10.1f} {r.get('cpu_ratio', 1.0):>6.2f} "
+                      f"{r['success_rate']:>8.4f} {r['objective']:>10.3f} {r['kept_share']:>8.2f}" for r in rows])
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps({"args": vars(args), "rows": rows}, indent=1) + "\n")
