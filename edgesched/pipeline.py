@@ -206,8 +206,15 @@ class Pipeline:
             uprob, urates = self._problem(inp, links, ualloc, e_flight)
             uni = self._solve("uniform-guard", uprob, urates, ualloc, q_init, lp_ms)
             candidates.append(uni)
-            if uni.rank(by) < drl.rank(by):
+            if cfg.resources.guard_keep == "dominates":   # the actor only when no worse on both counts
+                keep_actor = (int(drl.outcome.success.sum()) >= int(uni.outcome.success.sum())
+                              and float(drl.outcome.objective) <= float(uni.outcome.objective))
+            else:
+                keep_actor = not uni.rank(by) < drl.rank(by)
+            if not keep_actor:
                 base = uni
+                if cfg.resources.guard_keep == "dominates":
+                    candidates = [uni]       # the actor's answer is not a candidate of the final choice either
         guard_kept = "uniform" if base is not drl else ("actor" if len(candidates) > 1 else "unguarded")
         return _Base(links, r_inp, drl, base, candidates, guard_kept, lp_ms)
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from edgesched.core.config import Config, load, resolve_path
+from edgesched.core.config import Config, ConfigError, load, resolve_path
 from edgesched.core.contracts import MacroInput, MacroResult, ResourceInput, StageChoice, StageError
 from edgesched.core.types import Allocation, SlotInput
 from edgesched.io.generate import generate_slots
@@ -229,3 +229,30 @@ def test_guard_keeps_the_better_of_the_actor_and_the_uniform_mapping():
     # a baseline resources stage is not guarded (it is the reference itself)
     base = Pipeline(CFG, StageChoice(trajectory="hover", resources="uniform", macro="none"), seed=1)
     assert base.run_slot(slots(1)[0]).metrics["resources_kept"] == "unguarded"
+
+
+def test_guard_keep_dominates_is_never_worse_than_the_uniform_mapping_on_either_count():
+    """resources.guard_keep = dominates: the actor's allocation is kept only with as many tasks
+    on time or more at an objective no higher; otherwise the uniform mapping's answer is the base
+    AND the actor's is no candidate of the final choice.  So on each slot (fresh pipelines: same
+    Q̂, same links) the final answer has at least the uniform pipeline's tasks on time and at most
+    its objective — which ``best_by`` (successes first) does not promise."""
+    def pipe(keep, resources="ddpg", seed=7):
+        cfg = dataclasses.replace(CFG, resources=dataclasses.replace(CFG.resources, init_p_norm=0.2, batch_size=10_000,
+                                                                     guard="uniform", guard_keep=keep))
+        built = {"resources": LearningDdpgResources(cfg, seed=seed, algo=Ddpg(cfg, seed))} if resources == "ddpg" else {}
+        return Pipeline(cfg, StageChoice(trajectory="hover", resources=resources, macro="none"), seed=seed, built=built)
+
+    kept = []
+    for s in slots(8, vehicles=30, load_mb=40.0):
+        d, u = pipe("dominates").run_slot(s), pipe("dominates", resources="uniform").run_slot(s)
+        assert int(d.final.outcome.success.sum()) >= int(u.final.outcome.success.sum())
+        assert float(d.final.outcome.objective) <= float(u.final.outcome.objective) + 1e-9
+        kept.append(d.metrics["resources_kept"])
+        if kept[-1] == "uniform":
+            assert d.final.label != "drl"
+        else:
+            assert int(d.drl.outcome.success.sum()) >= int(u.final.outcome.success.sum())
+    assert "uniform" in kept
+    with pytest.raises(ConfigError, match="resources.guard_keep"):
+        load(None, ["resources.guard_keep=energy"])

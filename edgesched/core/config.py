@@ -444,6 +444,10 @@ class ResourceConfig:
                    "lower delay in some slots", "",
                    "uniform: each slot, the learned allocation is kept unless the uniform mapping (r_f = 0.5, P_max) "
                    "gives more tasks on time or, as many, a lower objective (one extra LP(1)); none: always the actor's")
+    guard_keep: str = c("best_by", IMPL + " (issue 22): best_by ranks as the final choice does", "",
+                        "resources.guard: when the actor's allocation is kept over the uniform mapping's — best_by: unless "
+                        "the uniform one ranks better by pipeline.best_by; dominates: only with as many tasks on time or "
+                        "more at an objective no higher (else the uniform one)")
     guard_max_tasks: int = c(200, IMPL + ": = lp.per_node_above, the exact LP's range (both eval fleets); above, the "
                              "extra LP(1) costs the slot deadline more than it gains (benchmarks/scale.py)", "tasks", "resources.guard only in slots with at most this many active tasks",
                              lo=0, hi=10_000_000)
@@ -1057,6 +1061,8 @@ def validate(cfg: Config) -> None:
         (cfg.socp.guard in ("ceiling", "vertical", "none"), "socp.guard must be 'ceiling', 'vertical' or 'none'"),
         (cfg.socp.guard_keep in ("dominates", "successes", "best_by"),
          "socp.guard_keep must be 'dominates', 'successes' or 'best_by'"),
+        (cfg.resources.guard_keep in ("best_by", "dominates"),
+         "resources.guard_keep must be 'best_by' or 'dominates'"),
         (cfg.llm.example_writer in ("pattern", "teacher"), "llm.example_writer must be 'pattern' or 'teacher'"),
         (cfg.llm.requantize in ("", "IQ4_NL", "Q4_0", "Q8_0"), "llm.requantize must be '', 'IQ4_NL', 'Q4_0' or 'Q8_0'"),
         (cfg.lp.capacity_factor > 0, "lp.capacity_factor must be > 0"),
