@@ -244,21 +244,44 @@ def test_a_zero_wall_budget_in_serve_starts_nothing_and_falls_back_honestly(macr
 
 def test_serve_abandons_a_decision_at_its_deadline_and_llama_cpp_is_aborted(macro):
     """The hard bound: the stage stops waiting at the deadline and aborts the running call
-    (llama.cpp's abort callback); the slot gets the heuristic's actions, labelled."""
+    (llama.cpp's abort callback); the slot gets the heuristic's actions, labelled.  With a 1 ms
+    budget either the stage's wait times out first (abandoned: the call is aborted) or, on a
+    loaded machine, the engine sees the passed deadline first and stops the call itself
+    (no entry chosen in time); both are the wall-budget fallback with the heuristic's actions."""
     serve = variant(macro, wall_budget_ms=1.0, budget_safety=0.0)      # no estimate stops the call first
     serve.mode = "serve"
     inp = failing_input()
     before = macro.engine.aborted + macro.engine.submit(lambda m: 0).result()
     r = serve.adjust(inp)
-    assert r.info["decided_by"] == "heuristic" and r.info["abandoned"] is True
-    assert r.info["fallback_reason"] == "wall_budget: abandoned at the deadline"
+    assert r.info["decided_by"] == "heuristic", r.info
+    abandoned = bool(r.info.get("abandoned", False))
+    assert r.info["fallback_reason"] == ("wall_budget: abandoned at the deadline" if abandoned
+                                         else "wall_budget: no entry chosen in time"), r.info
     h = HeuristicMacro(CFG).adjust(inp)
     assert r.actions == h.actions
     assert macro.engine.submit(lambda m: 0).result() == 0            # the worker is free again
     assert macro.engine.aborted in (before, before + 1)
-    assert serve.summary()["macro_llm"]["abandoned"] == 1
+    assert serve.summary()["macro_llm"]["abandoned"] == int(abandoned)
     # the next decision is the one made without the abandoned call
     assert call(macro, inp).text == call(macro, inp).text
+
+
+def test_serve_abandons_a_decision_that_has_not_started_by_its_deadline(macro):
+    """The abandoned path made certain: the worker is busy past the deadline, so the stage's
+    wait times out, the queued call is cancelled (it never runs) and the slot gets the
+    heuristic's actions; the worker then serves the next decision as before."""
+    serve = variant(macro, wall_budget_ms=1.0, budget_safety=0.0)
+    serve.mode = "serve"
+    inp = failing_input()
+    ref = call(macro, inp).text
+    blocker = macro.engine.submit(lambda m: time.sleep(0.3))
+    r = serve.adjust(inp)
+    blocker.result()
+    assert r.info["decided_by"] == "heuristic" and r.info["abandoned"] is True, r.info
+    assert r.info["fallback_reason"] == "wall_budget: abandoned at the deadline"
+    assert r.actions == HeuristicMacro(CFG).adjust(inp).actions
+    assert serve.summary()["macro_llm"]["abandoned"] == 1
+    assert call(macro, inp).text == ref
 
 
 def test_an_aborted_llama_call_stops_within_the_batch_and_leaves_the_context_usable(macro):
