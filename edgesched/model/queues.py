@@ -75,6 +75,9 @@ def _node(arrival: np.ndarray, bits: np.ndarray, f_hz: float, cycles: float, cap
     then a FIFO server at f over the admitted parts (eqs. 21–22).  Dropped parts never finish."""
     n = arrival.shape[0]
     keep = np.isfinite(arrival) if capacity_bits is None else admitted(arrival, bits, capacity_bits)
+    if keep.all():                                 # the common case: every part admitted (the same numbers)
+        f, w = fifo(arrival, bits * cycles / f_hz)
+        return f, w, np.zeros(n, bool)
     fin, wait = np.full(n, np.inf), np.zeros(n)
     if keep.any():
         f, w = fifo(arrival[keep], bits[keep] * cycles / f_hz)
@@ -108,27 +111,35 @@ def simulate(prob: OffloadProblem, gamma: np.ndarray, cfg: Config, given_up: np.
     # BS branch: arrive after V2I transmission, then admission and FIFO at f_I.
     t_bs, q_bs = np.zeros(m), np.zeros(m)
     dropped = np.zeros(m, bool)
-    use = g[:, BS] > 0
-    if use.any():
-        idx = np.flatnonzero(use)
+    idx = np.flatnonzero(g[:, BS] > 0)
+    if idx.size:
         arr = transmission_time(g[idx, BS], bits[idx], prob.rates[idx, V2I])
         fin, wait, lost = _node(arr, g[idx, BS] * bits[idx], cp.f_bs_hz, cp.cycles_per_bit,
                                 cp.f_bs_hz * per_slot if drop_mode else None)
         t_bs[idx], q_bs[idx] = fin, wait
         dropped[idx] |= lost
 
-    # UAV branch: one queue per UAV.
+    # UAV branch: one queue per UAV.  The parts of every UAV at once (element by element the same
+    # numbers), then each UAV's queue on its own slice (vehicle order within a UAV, as before).
     t_uav, q_uav = np.zeros(m), np.zeros(m)
-    use_u = (g[:, UAV] > 0) & (prob.assoc >= 0)
-    for u in np.unique(prob.assoc[use_u]):
-        idx = np.flatnonzero(use_u & (prob.assoc == u))
-        arr = transmission_time(g[idx, UAV], bits[idx], prob.rates[idx, G2A])
-        fin, wait, lost = _node(arr, g[idx, UAV] * bits[idx], cp.f_uav_hz, cp.cycles_per_bit,
-                                cp.f_uav_hz * per_slot if drop_mode else None)
-        t_uav[idx], q_uav[idx] = fin, wait
-        dropped[idx] |= lost
+    sent_u = g[:, UAV] > 0
+    idx = np.flatnonzero(sent_u & (prob.assoc >= 0))
+    if idx.size:
+        by = np.argsort(prob.assoc[idx], kind="stable")
+        idx = idx[by]
+        arr_all = transmission_time(g[idx, UAV], bits[idx], prob.rates[idx, G2A])
+        bits_all = g[idx, UAV] * bits[idx]
+        cuts = np.flatnonzero(np.diff(prob.assoc[idx])) + 1
+        cap = cp.f_uav_hz * per_slot if drop_mode else None
+        fin_all, wait_all = np.empty(idx.size), np.empty(idx.size)
+        lost_all = np.empty(idx.size, bool)
+        for s0, s1 in zip([0, *cuts.tolist()], [*cuts.tolist(), idx.size]):
+            fin_all[s0:s1], wait_all[s0:s1], lost_all[s0:s1] = _node(arr_all[s0:s1], bits_all[s0:s1], cp.f_uav_hz,
+                                                                     cp.cycles_per_bit, cap)
+        t_uav[idx], q_uav[idx] = fin_all, wait_all
+        dropped[idx] |= lost_all
     # A UAV share without an associated UAV cannot be executed.
-    lost = (g[:, UAV] > 0) & (prob.assoc < 0)
+    lost = sent_u & (prob.assoc < 0)
     t_uav[lost] = np.inf
     dropped |= lost
 
