@@ -85,6 +85,19 @@ def _node(arrival: np.ndarray, bits: np.ndarray, f_hz: float, cycles: float, cap
     return fin, wait, ~keep
 
 
+def _fifo_rows(a: np.ndarray, p: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """``fifo``'s finish times for parts already sorted node by node (``sizes`` each, by arrival
+    a, work p): the nodes are the rows of one zero-padded array, so the running sums and maxima
+    run along each row in order — the same numbers as ``fifo`` node by node."""
+    width = int(sizes.max())
+    row = np.repeat(np.arange(sizes.size), sizes)
+    col = np.arange(a.size) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+    aa, pp = np.zeros((sizes.size, width)), np.zeros((sizes.size, width))
+    aa[row, col], pp[row, col] = a, p
+    s = np.cumsum(pp, axis=1)
+    return (s + np.maximum.accumulate(aa - (s - pp), axis=1))[row, col]
+
+
 def simulate(prob: OffloadProblem, gamma: np.ndarray, cfg: Config, given_up: np.ndarray | None = None) -> Outcome:
     """Execute ratios ``gamma`` (M, 3) = [γ^o, γ^u, γ^I] on the links of ``prob``.
 
@@ -108,36 +121,46 @@ def simulate(prob: OffloadProblem, gamma: np.ndarray, cfg: Config, given_up: np.
 
     t_local = g[:, LOCAL] * bits * cp.cycles_per_bit / cp.f_vehicle_hz          # T^o
 
-    # BS branch: arrive after V2I transmission, then admission and FIFO at f_I.
-    t_bs, q_bs = np.zeros(m), np.zeros(m)
-    dropped = np.zeros(m, bool)
-    idx = np.flatnonzero(g[:, BS] > 0)
-    if idx.size:
-        arr = transmission_time(g[idx, BS], bits[idx], prob.rates[idx, V2I])
-        fin, wait, lost = _node(arr, g[idx, BS] * bits[idx], cp.f_bs_hz, cp.cycles_per_bit,
-                                cp.f_bs_hz * per_slot if drop_mode else None)
-        t_bs[idx], q_bs[idx] = fin, wait
-        dropped[idx] |= lost
-
-    # UAV branch: one queue per UAV.  The parts of every UAV at once (element by element the same
-    # numbers), then each UAV's queue on its own slice (vehicle order within a UAV, as before).
-    t_uav, q_uav = np.zeros(m), np.zeros(m)
+    # Every node's parts in one array: the BS's (vehicle order), then each UAV's (by UAV, vehicle
+    # order within it); arrival after the link's transmission, then admission and FIFO (eqs. 21–22).
     sent_u = g[:, UAV] > 0
-    idx = np.flatnonzero(sent_u & (prob.assoc >= 0))
-    if idx.size:
-        by = np.argsort(prob.assoc[idx], kind="stable")
-        idx = idx[by]
-        arr_all = transmission_time(g[idx, UAV], bits[idx], prob.rates[idx, G2A])
-        bits_all = g[idx, UAV] * bits[idx]
-        cuts = np.flatnonzero(np.diff(prob.assoc[idx])) + 1
-        cap = cp.f_uav_hz * per_slot if drop_mode else None
-        fin_all, wait_all = np.empty(idx.size), np.empty(idx.size)
-        lost_all = np.empty(idx.size, bool)
-        for s0, s1 in zip([0, *cuts.tolist()], [*cuts.tolist(), idx.size]):
-            fin_all[s0:s1], wait_all[s0:s1], lost_all[s0:s1] = _node(arr_all[s0:s1], bits_all[s0:s1], cp.f_uav_hz,
-                                                                     cp.cycles_per_bit, cap)
-        t_uav[idx], q_uav[idx] = fin_all, wait_all
-        dropped[idx] |= lost_all
+    i_bs = np.flatnonzero(g[:, BS] > 0)
+    i_u = np.flatnonzero(sent_u & (prob.assoc >= 0))
+    i_u = i_u[np.argsort(prob.assoc[i_u], kind="stable")]
+    n_bs = i_bs.size
+    arr = np.concatenate([transmission_time(g[i_bs, BS], bits[i_bs], prob.rates[i_bs, V2I]),
+                          transmission_time(g[i_u, UAV], bits[i_u], prob.rates[i_u, G2A])])
+    part_bits = np.concatenate([g[i_bs, BS] * bits[i_bs], g[i_u, UAV] * bits[i_u]])
+    cuts = [0, n_bs] if n_bs else [0]
+    cuts += (n_bs + np.flatnonzero(np.diff(prob.assoc[i_u])) + 1).tolist() + [n_bs + i_u.size] if i_u.size else []
+    bounds = list(zip(cuts[:-1], cuts[1:]))
+    f_node = [cp.f_bs_hz if s0 < n_bs else cp.f_uav_hz for s0, _ in bounds]
+    fin, wait = np.empty(arr.size), np.empty(arr.size)
+    lost_p = np.zeros(arr.size, bool)
+    whole = bool(np.isfinite(arr).all())          # every part can be sent …
+    if whole and drop_mode:                        # … and fits its node (``admitted``'s own test, node by node)
+        whole = all(float(part_bits[s0:s1].sum()) <= float(f * per_slot) * (1.0 + 1e-9)
+                    for (s0, s1), f in zip(bounds, f_node))
+    if whole and arr.size:                         # every part admitted: all nodes' FIFO queues at once
+        f_part = np.repeat(np.array(f_node), np.diff(cuts))
+        node = np.repeat(np.arange(len(bounds)), np.diff(cuts))
+        order = np.lexsort((arr, node))            # per node by arrival, ties by vehicle (stable)
+        a_s, p_s = arr[order], (part_bits * cp.cycles_per_bit / f_part)[order]
+        fin_s = _fifo_rows(a_s, p_s, np.diff(cuts))
+        fin[order] = fin_s
+        wait[order] = (fin_s - p_s) - a_s
+        wait = np.maximum(wait, 0.0)
+    else:
+        for (s0, s1), f in zip(bounds, f_node):
+            fin[s0:s1], wait[s0:s1], lost_p[s0:s1] = _node(arr[s0:s1], part_bits[s0:s1], f, cp.cycles_per_bit,
+                                                           f * per_slot if drop_mode else None)
+    t_bs, q_bs = np.zeros(m), np.zeros(m)
+    t_uav, q_uav = np.zeros(m), np.zeros(m)
+    dropped = np.zeros(m, bool)
+    t_bs[i_bs], q_bs[i_bs] = fin[:n_bs], wait[:n_bs]
+    t_uav[i_u], q_uav[i_u] = fin[n_bs:], wait[n_bs:]
+    dropped[i_bs] |= lost_p[:n_bs]
+    dropped[i_u] |= lost_p[n_bs:]
     # A UAV share without an associated UAV cannot be executed.
     lost = sent_u & (prob.assoc < 0)
     t_uav[lost] = np.inf

@@ -63,6 +63,7 @@ from edgesched.offload.fifo_lp import (
     branches,
     build_fifo_lp,
     fifo_start,
+    node_finish,
     quiet_highs,
     restrict,
     service_orders,
@@ -184,11 +185,7 @@ def relaxed_start(rel: Relaxed, gamma_act: np.ndarray, z: np.ndarray) -> np.ndar
     gp = g[part, col]
     a = np.where(is_bs, b.tx_i[part], b.tx_u[part]) * gp
     p = np.where(is_bs, b.w_i[part], b.w_u[part]) * gp
-    f = np.zeros(part.size)
-    ends = list(rel.node_start[1:]) + [part.size]
-    for s0, s1 in zip(rel.node_start.tolist(), ends):
-        c = np.cumsum(p[s0:s1])
-        f[s0:s1] = c + np.maximum.accumulate(a[s0:s1] - (c - p[s0:s1]))     # max_{i ≤ j} (a_i + Σ_{l=i..j} p_l)
+    f = node_finish(a, p, np.diff(np.append(rel.node_start, part.size)))  # max_{i ≤ j} (a_i + Σ_{l=i..j} p_l)
     t = b.w_o * g[:, 0]
     np.maximum.at(t, part, f)
     return np.concatenate([g[:, 0], g[:, 1], g[:, 2], np.minimum(t, b.tmax), (z > 0.5).astype(float), f])

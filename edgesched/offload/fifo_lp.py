@@ -278,18 +278,36 @@ def fifo_start(b: Branches, orders: tuple[np.ndarray, list[np.ndarray]], gamma_a
     g[~sent_u, 1] = 0.0
     g[:, 0] = np.maximum(1.0 - g[:, 1] - g[:, 2], 0.0)
     t = b.w_o * g[:, 0]
-    fs = []
-    for k, o in enumerate([bs_order] + list(uav_orders)):
-        col, tx, w = (2, b.tx_i, b.w_i) if k == 0 else (1, b.tx_u, b.w_u)
-        if o.size == 0:
-            continue
-        a, p = tx[o] * g[o, col], w[o] * g[o, col]
-        c = np.cumsum(p)
-        f = c + np.maximum.accumulate(a - (c - p))                 # max_{i ≤ j} (a_i + Σ_{l=i..j} p_l)
-        np.maximum.at(t, o, f)
-        fs.append(f)
-    f_all = np.concatenate(fs) if fs else np.zeros(0)
+    seq = [bs_order] + list(uav_orders)
+    order = np.concatenate(seq).astype(np.int64)
+    n_bs = bs_order.size
+    a = np.concatenate([b.tx_i[bs_order] * g[bs_order, 2], b.tx_u[order[n_bs:]] * g[order[n_bs:], 1]])
+    p = np.concatenate([b.w_i[bs_order] * g[bs_order, 2], b.w_u[order[n_bs:]] * g[order[n_bs:], 1]])
+    f_all = node_finish(a, p, np.array([o.size for o in seq], np.int64))
+    t[bs_order] = np.maximum(t[bs_order], f_all[:n_bs])          # a vehicle is once in each node's order
+    t[order[n_bs:]] = np.maximum(t[order[n_bs:]], f_all[n_bs:])
     return np.concatenate([g[:, 0], g[:, 1], g[:, 2], t, np.maximum(t - b.tmax, 0.0), f_all])
+
+
+def node_finish(a: np.ndarray, p: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """FIFO finish times of parts served one node after the other (``sizes`` parts each, in
+    service order; arrival a, work p): per node F_j = max_{i ≤ j} (a_i + Σ_{l=i..j} p_l).  The
+    nodes are the rows of one zero-padded array, so the running sums and maxima are taken along
+    each row in order — the same numbers as node by node."""
+    total = int(sizes.sum())
+    if total == 0:
+        return np.zeros(0)
+    width = int(sizes.max())
+    starts = np.cumsum(sizes) - sizes
+    row = np.repeat(np.arange(sizes.size), sizes)
+    col = np.arange(total) - np.repeat(starts, sizes)
+    pp = np.zeros((sizes.size, width))
+    aa = np.zeros((sizes.size, width))
+    pp[row, col] = p
+    aa[row, col] = a
+    c = np.cumsum(pp, axis=1)
+    f = c + np.maximum.accumulate(aa - (c - pp), axis=1)
+    return f[row, col]
 
 
 def set_start(h: highspy.Highs, x: np.ndarray) -> None:
