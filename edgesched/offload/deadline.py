@@ -62,6 +62,7 @@ from edgesched.offload.fifo_lp import (
     arrivals,
     branches,
     build_fifo_lp,
+    by_uav,
     fifo_start,
     node_finish,
     quiet_highs,
@@ -107,11 +108,7 @@ def node_orders(b: Branches, key_i: np.ndarray, key_u: np.ndarray) -> list[np.nd
     """π: every usable part, the BS's first, then each UAV's, each by ``key`` (ties: vehicle)."""
     i = np.flatnonzero(b.use_i)
     out = [i[np.argsort(key_i[i], kind="stable")]]
-    u = np.flatnonzero(b.use_u)
-    for k in np.unique(b.assoc[u]):
-        g = u[b.assoc[u] == k]
-        out.append(g[np.argsort(key_u[g], kind="stable")])
-    return out
+    return out + by_uav(np.flatnonzero(b.use_u), b.assoc, key_u)
 
 
 def build_relaxed(b: Branches, cfg: Config, key_i: np.ndarray, key_u: np.ndarray) -> Relaxed:
@@ -151,7 +148,7 @@ def build_relaxed(b: Branches, cfg: Config, key_i: np.ndarray, key_u: np.ndarray
     scale = 1e-6
     u = np.flatnonzero(b.use_u)
     if u.size:
-        rows.add_sums([u[b.assoc[u] == a] for a in np.unique(b.assoc[u])], GU, b.d * scale, cap_u)
+        rows.add_sums(by_uav(u, b.assoc, np.zeros(n)), GU, b.d * scale, cap_u)
     i = np.flatnonzero(b.use_i)
     if i.size:
         rows.add_sums([i], GI, b.d * scale, cap_bs)

@@ -185,8 +185,7 @@ def _common_rows(b: Branches, rows: Rows, cfg: Config, GO, GU, GI, T, XI) -> Non
     per_slot = cfg.lp.capacity_factor * cfg.fleet.slot_s / cp.cycles_per_bit * scale * (1.0 - CAP_SHRINK)
     u = np.flatnonzero(b.use_u)
     if u.size:
-        groups = [u[b.assoc[u] == k] for k in np.unique(b.assoc[u])]
-        rows.add_sums(groups, GU, b.d * scale, cp.f_uav_hz * per_slot)                    # con_uav_cap
+        rows.add_sums(by_uav(u, b.assoc, np.zeros(n)), GU, b.d * scale, cp.f_uav_hz * per_slot)   # con_uav_cap
     i = np.flatnonzero(b.use_i)
     if i.size:
         rows.add_sums([i], GI, b.d * scale, cp.f_bs_hz * per_slot)                        # con_inf_cap
@@ -206,9 +205,17 @@ def service_orders(b: Branches, arr_i: np.ndarray, arr_u: np.ndarray, used_i: np
     positions), by arrival time (ties: vehicle order), as ``model.queues.fifo`` serves them."""
     i = np.flatnonzero(b.use_i & used_i)
     bs = i[np.argsort(arr_i[i], kind="stable")]
-    u = np.flatnonzero(b.use_u & used_u)
-    uavs = [g[np.argsort(arr_u[g], kind="stable")] for g in (u[b.assoc[u] == k] for k in np.unique(b.assoc[u]))]
-    return bs, uavs
+    return bs, by_uav(np.flatnonzero(b.use_u & used_u), b.assoc, arr_u)
+
+
+def by_uav(u: np.ndarray, assoc: np.ndarray, key: np.ndarray) -> list[np.ndarray]:
+    """The positions ``u`` (increasing) per UAV (by UAV index), each UAV's by ``key`` (ties: position) —
+    what a stable argsort by ``key`` of each UAV's positions gives, in one sort."""
+    if u.size == 0:
+        return []
+    o = u[np.lexsort((key[u], assoc[u]))]
+    cuts = (np.flatnonzero(assoc[o][1:] != assoc[o][:-1]) + 1).tolist()
+    return [o[s0:s1] for s0, s1 in zip([0, *cuts], [*cuts, o.size])]
 
 
 ORDER_GAP_S = 1e-6     # consecutive parts of a node's order arrive at least this far apart (no float ties)
