@@ -128,9 +128,10 @@ def simulate(prob: OffloadProblem, gamma: np.ndarray, cfg: Config, given_up: np.
     i_u = np.flatnonzero(sent_u & (prob.assoc >= 0))
     i_u = i_u[np.argsort(prob.assoc[i_u], kind="stable")]
     n_bs = i_bs.size
-    arr = np.concatenate([transmission_time(g[i_bs, BS], bits[i_bs], prob.rates[i_bs, V2I]),
-                          transmission_time(g[i_u, UAV], bits[i_u], prob.rates[i_u, G2A])])
-    part_bits = np.concatenate([g[i_bs, BS] * bits[i_bs], g[i_u, UAV] * bits[i_u]])
+    who = np.concatenate([i_bs, i_u])
+    share = np.concatenate([g[i_bs, BS], g[i_u, UAV]])
+    arr = transmission_time(share, bits[who], np.concatenate([prob.rates[i_bs, V2I], prob.rates[i_u, G2A]]))
+    part_bits = share * bits[who]
     cuts = [0, n_bs] if n_bs else [0]
     cuts += (n_bs + np.flatnonzero(np.diff(prob.assoc[i_u])) + 1).tolist() + [n_bs + i_u.size] if i_u.size else []
     bounds = list(zip(cuts[:-1], cuts[1:]))
@@ -159,8 +160,9 @@ def simulate(prob: OffloadProblem, gamma: np.ndarray, cfg: Config, given_up: np.
     dropped = np.zeros(m, bool)
     t_bs[i_bs], q_bs[i_bs] = fin[:n_bs], wait[:n_bs]
     t_uav[i_u], q_uav[i_u] = fin[n_bs:], wait[n_bs:]
-    dropped[i_bs] |= lost_p[:n_bs]
-    dropped[i_u] |= lost_p[n_bs:]
+    if not whole:
+        dropped[i_bs] |= lost_p[:n_bs]
+        dropped[i_u] |= lost_p[n_bs:]
     # A UAV share without an associated UAV cannot be executed.
     lost = sent_u & (prob.assoc < 0)
     t_uav[lost] = np.inf

@@ -63,6 +63,7 @@ from edgesched.offload.fifo_lp import (
     branches,
     build_fifo_lp,
     by_uav,
+    col_values,
     fifo_start,
     node_finish,
     quiet_highs,
@@ -218,7 +219,7 @@ def run_lp(h: highspy.Highs, ncol: int, strategy: int = DUAL) -> np.ndarray:
     st = h.getModelStatus()
     if st != highspy.HighsModelStatus.kOptimal:
         raise LpError(f"HiGHS: {h.modelStatusToString(st)}")
-    return np.asarray(h.getSolution().col_value)[:ncol]
+    return col_values(h, ncol)
 
 
 def set_costs(h: highspy.Highs, cost: np.ndarray) -> None:
@@ -568,7 +569,7 @@ class DeadlineFirst:
                 h.run()
                 solves += 1
                 if h.getModelStatus() == highspy.HighsModelStatus.kOptimal:
-                    x = np.asarray(h.getSolution().col_value)[:lp.ncol]
+                    x = col_values(h, lp.ncol)
                     lo_now[c] = 1.0
                     stale = False
                 else:                                      # undo; the next try's dual simplex starts from here
@@ -579,7 +580,7 @@ class DeadlineFirst:
                 solves += 1
                 if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
                     raise LpError("HiGHS: the admission LP lost its feasible basis")
-                x = np.asarray(h.getSolution().col_value)[:lp.ncol]
+                x = col_values(h, lp.ncol)
         return x[Z], x, solves
 
     def _milp(self, rel: Relaxed, zlo: np.ndarray, zhi: np.ndarray, start: np.ndarray, start_x: np.ndarray | None,

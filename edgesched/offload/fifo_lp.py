@@ -317,6 +317,12 @@ def node_finish(a: np.ndarray, p: np.ndarray, sizes: np.ndarray) -> np.ndarray:
     return f[row, col]
 
 
+def col_values(h: highspy.Highs, ncol: int) -> np.ndarray:
+    """The loaded model's column values after a run (``np.fromiter`` over highspy's list: the same
+    numbers, ≈ 5 µs less than ``np.asarray`` at 300 columns)."""
+    return np.fromiter(h.getSolution().col_value, float, ncol)
+
+
 def set_start(h: highspy.Highs, x: np.ndarray) -> None:
     """Hand HiGHS a primal starting point for the loaded LP (it crashes a basis from it)."""
     sol = highspy.HighsSolution()

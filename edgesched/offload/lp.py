@@ -62,6 +62,7 @@ from edgesched.offload.fifo_lp import (  # noqa: F401  (re-exported: the LP's bu
     arrivals,
     branches,
     build_fifo_lp,
+    col_values,
     fifo_start,
     quiet_highs,
     service_orders,
@@ -122,7 +123,7 @@ def solve_loaded(h: highspy.Highs, ncol: int, strategy: int = 1) -> np.ndarray:
     model_status = h.getModelStatus()
     if model_status != highspy.HighsModelStatus.kOptimal:
         raise LpError(f"HiGHS: {h.modelStatusToString(model_status)}")
-    return np.asarray(h.getSolution().col_value)[:ncol]
+    return col_values(h, ncol)
 
 
 def run_highs(h: highspy.Highs, lp: LpModel) -> np.ndarray:
