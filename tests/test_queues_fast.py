@@ -109,3 +109,29 @@ def test_simulate_equals_the_per_uav_loop_to_the_last_bit(overflow):
         seen_drop += int(a.dropped.sum())
         seen_lost += int(((gamma[:, UAV] > EPS_GAMMA) & (prob.assoc < 0) & (prob.bits > 0)).sum())
     assert seen_drop > 0 and seen_lost > 0               # the cases reach the drop and no-UAV paths
+
+
+def test_simulate_edge_cases_equal_the_per_uav_loop():
+    """No vehicle, nothing sent, everything given up, NaN and infinite rates, zero-bit rows with shares."""
+    rng = np.random.default_rng(7)
+    cases = []
+    empty = OffloadProblem(np.zeros(0), np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, int), 1, 0.0)
+    cases.append((empty, np.zeros((0, 3)), None))
+    prob, gamma, _ = random_case(rng, 20, heavy=False)
+    cases.append((prob, np.tile([1.0, 0.0, 0.0], (20, 1)), None))                 # all local
+    cases.append((prob, gamma, np.ones(20, bool)))                                # all given up
+    rates = prob.rates.copy()
+    rates[:5] = np.nan
+    rates[5:8] = np.inf
+    cases.append((dataclasses.replace(prob, rates=rates), gamma, None))
+    bits = prob.bits.copy()
+    bits[::3] = 0.0                                                               # idle vehicles with shares
+    cases.append((dataclasses.replace(prob, bits=bits), gamma, None))
+    for prob, gamma, given_up in cases:
+        a, b = simulate(prob, gamma, CFG, given_up=given_up), simulate_loop(prob, gamma, CFG, given_up=given_up)
+        for f in dataclasses.fields(Outcome):
+            x, y = getattr(a, f.name), getattr(b, f.name)
+            if isinstance(x, np.ndarray):
+                assert x.dtype == y.dtype and x.tobytes() == y.tobytes(), f.name
+            else:
+                assert x == y or (x != x and y != y), f.name
