@@ -62,7 +62,10 @@ from edgesched.offload.fifo_lp import (
     arrivals,
     branches,
     build_fifo_lp,
+    by_uav,
+    col_values,
     fifo_start,
+    node_finish,
     quiet_highs,
     restrict,
     service_orders,
@@ -106,11 +109,7 @@ def node_orders(b: Branches, key_i: np.ndarray, key_u: np.ndarray) -> list[np.nd
     """π: every usable part, the BS's first, then each UAV's, each by ``key`` (ties: vehicle)."""
     i = np.flatnonzero(b.use_i)
     out = [i[np.argsort(key_i[i], kind="stable")]]
-    u = np.flatnonzero(b.use_u)
-    for k in np.unique(b.assoc[u]):
-        g = u[b.assoc[u] == k]
-        out.append(g[np.argsort(key_u[g], kind="stable")])
-    return out
+    return out + by_uav(np.flatnonzero(b.use_u), b.assoc, key_u)
 
 
 def build_relaxed(b: Branches, cfg: Config, key_i: np.ndarray, key_u: np.ndarray) -> Relaxed:
@@ -150,7 +149,7 @@ def build_relaxed(b: Branches, cfg: Config, key_i: np.ndarray, key_u: np.ndarray
     scale = 1e-6
     u = np.flatnonzero(b.use_u)
     if u.size:
-        rows.add_sums([u[b.assoc[u] == a] for a in np.unique(b.assoc[u])], GU, b.d * scale, cap_u)
+        rows.add_sums(by_uav(u, b.assoc, np.zeros(n)), GU, b.d * scale, cap_u)
     i = np.flatnonzero(b.use_i)
     if i.size:
         rows.add_sums([i], GI, b.d * scale, cap_bs)
@@ -184,11 +183,7 @@ def relaxed_start(rel: Relaxed, gamma_act: np.ndarray, z: np.ndarray) -> np.ndar
     gp = g[part, col]
     a = np.where(is_bs, b.tx_i[part], b.tx_u[part]) * gp
     p = np.where(is_bs, b.w_i[part], b.w_u[part]) * gp
-    f = np.zeros(part.size)
-    ends = list(rel.node_start[1:]) + [part.size]
-    for s0, s1 in zip(rel.node_start.tolist(), ends):
-        c = np.cumsum(p[s0:s1])
-        f[s0:s1] = c + np.maximum.accumulate(a[s0:s1] - (c - p[s0:s1]))     # max_{i ≤ j} (a_i + Σ_{l=i..j} p_l)
+    f = node_finish(a, p, np.diff(np.append(rel.node_start, part.size)))  # max_{i ≤ j} (a_i + Σ_{l=i..j} p_l)
     t = b.w_o * g[:, 0]
     np.maximum.at(t, part, f)
     return np.concatenate([g[:, 0], g[:, 1], g[:, 2], np.minimum(t, b.tmax), (z > 0.5).astype(float), f])
@@ -224,7 +219,7 @@ def run_lp(h: highspy.Highs, ncol: int, strategy: int = DUAL) -> np.ndarray:
     st = h.getModelStatus()
     if st != highspy.HighsModelStatus.kOptimal:
         raise LpError(f"HiGHS: {h.modelStatusToString(st)}")
-    return np.asarray(h.getSolution().col_value)[:ncol]
+    return col_values(h, ncol)
 
 
 def set_costs(h: highspy.Highs, cost: np.ndarray) -> None:
@@ -574,7 +569,7 @@ class DeadlineFirst:
                 h.run()
                 solves += 1
                 if h.getModelStatus() == highspy.HighsModelStatus.kOptimal:
-                    x = np.asarray(h.getSolution().col_value)[:lp.ncol]
+                    x = col_values(h, lp.ncol)
                     lo_now[c] = 1.0
                     stale = False
                 else:                                      # undo; the next try's dual simplex starts from here
@@ -585,7 +580,7 @@ class DeadlineFirst:
                 solves += 1
                 if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
                     raise LpError("HiGHS: the admission LP lost its feasible basis")
-                x = np.asarray(h.getSolution().col_value)[:lp.ncol]
+                x = col_values(h, lp.ncol)
         return x[Z], x, solves
 
     def _milp(self, rel: Relaxed, zlo: np.ndarray, zhi: np.ndarray, start: np.ndarray, start_x: np.ndarray | None,

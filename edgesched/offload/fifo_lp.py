@@ -185,8 +185,7 @@ def _common_rows(b: Branches, rows: Rows, cfg: Config, GO, GU, GI, T, XI) -> Non
     per_slot = cfg.lp.capacity_factor * cfg.fleet.slot_s / cp.cycles_per_bit * scale * (1.0 - CAP_SHRINK)
     u = np.flatnonzero(b.use_u)
     if u.size:
-        groups = [u[b.assoc[u] == k] for k in np.unique(b.assoc[u])]
-        rows.add_sums(groups, GU, b.d * scale, cp.f_uav_hz * per_slot)                    # con_uav_cap
+        rows.add_sums(by_uav(u, b.assoc, np.zeros(n)), GU, b.d * scale, cp.f_uav_hz * per_slot)   # con_uav_cap
     i = np.flatnonzero(b.use_i)
     if i.size:
         rows.add_sums([i], GI, b.d * scale, cp.f_bs_hz * per_slot)                        # con_inf_cap
@@ -206,9 +205,17 @@ def service_orders(b: Branches, arr_i: np.ndarray, arr_u: np.ndarray, used_i: np
     positions), by arrival time (ties: vehicle order), as ``model.queues.fifo`` serves them."""
     i = np.flatnonzero(b.use_i & used_i)
     bs = i[np.argsort(arr_i[i], kind="stable")]
-    u = np.flatnonzero(b.use_u & used_u)
-    uavs = [g[np.argsort(arr_u[g], kind="stable")] for g in (u[b.assoc[u] == k] for k in np.unique(b.assoc[u]))]
-    return bs, uavs
+    return bs, by_uav(np.flatnonzero(b.use_u & used_u), b.assoc, arr_u)
+
+
+def by_uav(u: np.ndarray, assoc: np.ndarray, key: np.ndarray) -> list[np.ndarray]:
+    """The positions ``u`` (increasing) per UAV (by UAV index), each UAV's by ``key`` (ties: position) —
+    what a stable argsort by ``key`` of each UAV's positions gives, in one sort."""
+    if u.size == 0:
+        return []
+    o = u[np.lexsort((key[u], assoc[u]))]
+    cuts = (np.flatnonzero(assoc[o][1:] != assoc[o][:-1]) + 1).tolist()
+    return [o[s0:s1] for s0, s1 in zip([0, *cuts], [*cuts, o.size])]
 
 
 ORDER_GAP_S = 1e-6     # consecutive parts of a node's order arrive at least this far apart (no float ties)
@@ -278,18 +285,42 @@ def fifo_start(b: Branches, orders: tuple[np.ndarray, list[np.ndarray]], gamma_a
     g[~sent_u, 1] = 0.0
     g[:, 0] = np.maximum(1.0 - g[:, 1] - g[:, 2], 0.0)
     t = b.w_o * g[:, 0]
-    fs = []
-    for k, o in enumerate([bs_order] + list(uav_orders)):
-        col, tx, w = (2, b.tx_i, b.w_i) if k == 0 else (1, b.tx_u, b.w_u)
-        if o.size == 0:
-            continue
-        a, p = tx[o] * g[o, col], w[o] * g[o, col]
-        c = np.cumsum(p)
-        f = c + np.maximum.accumulate(a - (c - p))                 # max_{i ≤ j} (a_i + Σ_{l=i..j} p_l)
-        np.maximum.at(t, o, f)
-        fs.append(f)
-    f_all = np.concatenate(fs) if fs else np.zeros(0)
+    seq = [bs_order] + list(uav_orders)
+    order = np.concatenate(seq).astype(np.int64)
+    n_bs = bs_order.size
+    a = np.concatenate([b.tx_i[bs_order] * g[bs_order, 2], b.tx_u[order[n_bs:]] * g[order[n_bs:], 1]])
+    p = np.concatenate([b.w_i[bs_order] * g[bs_order, 2], b.w_u[order[n_bs:]] * g[order[n_bs:], 1]])
+    f_all = node_finish(a, p, np.array([o.size for o in seq], np.int64))
+    t[bs_order] = np.maximum(t[bs_order], f_all[:n_bs])          # a vehicle is once in each node's order
+    t[order[n_bs:]] = np.maximum(t[order[n_bs:]], f_all[n_bs:])
     return np.concatenate([g[:, 0], g[:, 1], g[:, 2], t, np.maximum(t - b.tmax, 0.0), f_all])
+
+
+def node_finish(a: np.ndarray, p: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """FIFO finish times of parts served one node after the other (``sizes`` parts each, in
+    service order; arrival a, work p): per node F_j = max_{i ≤ j} (a_i + Σ_{l=i..j} p_l).  The
+    nodes are the rows of one zero-padded array, so the running sums and maxima are taken along
+    each row in order — the same numbers as node by node."""
+    total = int(sizes.sum())
+    if total == 0:
+        return np.zeros(0)
+    width = int(sizes.max())
+    starts = np.cumsum(sizes) - sizes
+    row = np.repeat(np.arange(sizes.size), sizes)
+    col = np.arange(total) - np.repeat(starts, sizes)
+    pp = np.zeros((sizes.size, width))
+    aa = np.zeros((sizes.size, width))
+    pp[row, col] = p
+    aa[row, col] = a
+    c = np.cumsum(pp, axis=1)
+    f = c + np.maximum.accumulate(aa - (c - pp), axis=1)
+    return f[row, col]
+
+
+def col_values(h: highspy.Highs, ncol: int) -> np.ndarray:
+    """The loaded model's column values after a run (``np.fromiter`` over highspy's list: the same
+    numbers, ≈ 5 µs less than ``np.asarray`` at 300 columns)."""
+    return np.fromiter(h.getSolution().col_value, float, ncol)
 
 
 def set_start(h: highspy.Highs, x: np.ndarray) -> None:
