@@ -282,3 +282,36 @@ def test_paper_queue_term_bounds_t_even_when_the_branch_is_unused():
     a = LpOffload(PAPER).solve(p2, q2)
     b = LpOffload(load(None, ["lp.objective=paper", "lp.queue_term=envelope"])).solve(p2, q2)
     assert b.objective <= a.objective + 1e-6
+
+
+def test_a_default_threads_highs_run_first_does_not_break_the_offloading_lp():
+    """HiGHS's thread scheduler is one per process, started by the first run with that instance's
+    thread count; a caller's default-threads HiGHS run before ours made HiGHS refuse every later
+    single-thread run (the LpError escaped the offload stage).  ``fifo_lp.highs_run`` resets the
+    scheduler and runs again.  In a child process: the scheduler is process-wide."""
+    import subprocess
+    import sys
+    import textwrap
+
+    code = textwrap.dedent("""
+        import highspy, numpy as np
+        from edgesched.core.config import load
+        from edgesched.core.contracts import OffloadProblem
+        from edgesched.offload.lp import LpOffload
+        h = highspy.Highs(); h.setOptionValue("output_flag", False)
+        h.addVars(2, np.zeros(2), np.ones(2)); h.changeColsCost(2, np.arange(2, dtype=np.int32), -np.ones(2))
+        assert h.run() == highspy.HighsStatus.kOk and highspy.Highs.getThreadSchedulerNumThreads() != 1
+        one = highspy.Highs(); one.setOptionValue("output_flag", False); one.setOptionValue("threads", 1)
+        one.addVars(1, np.zeros(1), np.ones(1))
+        assert one.run() == highspy.HighsStatus.kError          # HiGHS itself refuses it
+        rng = np.random.default_rng(3)
+        m = 8
+        prob = OffloadProblem(rng.uniform(0.5e6, 2e6, m), np.ones(m), rng.uniform(2e6, 2e7, (m, 2)),
+                              np.full((m, 2), 0.1), rng.integers(0, 2, m), 2, 0.0)
+        for objective in ("paper", "deadline"):
+            sol = LpOffload(load(None, [f"lp.objective={objective}"])).solve(prob, np.zeros((m, 2)))
+            assert np.allclose(sol.gamma.sum(axis=1), 1.0), objective
+        print("ok")
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stderr[-2000:]

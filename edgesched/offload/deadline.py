@@ -65,6 +65,7 @@ from edgesched.offload.fifo_lp import (
     by_uav,
     col_values,
     fifo_start,
+    highs_run,
     node_finish,
     quiet_highs,
     restrict,
@@ -215,7 +216,7 @@ DUAL, PRIMAL = 1, 4    # HiGHS simplex_strategy: dual after a bound change / col
 
 def run_lp(h: highspy.Highs, ncol: int, strategy: int = DUAL) -> np.ndarray:
     h.setOptionValue("simplex_strategy", strategy)
-    h.run()
+    highs_run(h)
     st = h.getModelStatus()
     if st != highspy.HighsModelStatus.kOptimal:
         raise LpError(f"HiGHS: {h.modelStatusToString(st)}")
@@ -566,7 +567,7 @@ class DeadlineFirst:
                 if x[Z[c]] > Z_KEPT:
                     continue
                 set_bounds(h, Z[[c]], np.ones(1), np.ones(1))
-                h.run()
+                highs_run(h)
                 solves += 1
                 if h.getModelStatus() == highspy.HighsModelStatus.kOptimal:
                     x = col_values(h, lp.ncol)
@@ -576,7 +577,7 @@ class DeadlineFirst:
                     set_bounds(h, Z[[c]], lo_now[[c]], zhi[[c]])
                     stale = True
             if stale:
-                h.run()                                    # back to an optimal basis for stage 3's warm start
+                highs_run(h)                               # back to an optimal basis for stage 3's warm start
                 solves += 1
                 if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
                     raise LpError("HiGHS: the admission LP lost its feasible basis")
@@ -614,7 +615,7 @@ class DeadlineFirst:
             sol.col_value = list(start_x)
             sol.value_valid = True
             h.setSolution(sol)
-        h.run()
+        highs_run(h)
         info = h.getInfo()
         status = h.modelStatusToString(h.getModelStatus())
         facts = {"milp_status": status, "milp_gap": float(info.mip_gap) if np.isfinite(info.mip_gap) else None,

@@ -40,6 +40,18 @@ def quiet_highs() -> highspy.Highs:
     return h
 
 
+def highs_run(h: highspy.Highs) -> highspy.HighsStatus:
+    """``h.run()``, once more after a reset of HiGHS's thread scheduler when it refused to run.
+    The scheduler is one per process, started by the first run with that instance's ``threads``;
+    a HiGHS of another thread count (a caller's, with the default threads) run before ours makes
+    HiGHS refuse every later single-thread run (status error, model status not set)."""
+    status = h.run()
+    if status == highspy.HighsStatus.kError and h.getModelStatus() == highspy.HighsModelStatus.kNotset:
+        highspy.Highs.resetGlobalScheduler(True)
+        status = h.run()
+    return status
+
+
 # ====================================================================== model assembly
 @dataclass
 class Rows:

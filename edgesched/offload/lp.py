@@ -64,6 +64,7 @@ from edgesched.offload.fifo_lp import (  # noqa: F401  (re-exported: the LP's bu
     build_fifo_lp,
     col_values,
     fifo_start,
+    highs_run,
     quiet_highs,
     service_orders,
     set_start,
@@ -115,11 +116,11 @@ def solve_loaded(h: highspy.Highs, ncol: int, strategy: int = 1) -> np.ndarray:
     if strategy != 1:
         h.setOptionValue("simplex_strategy", strategy)
         try:
-            h.run()
+            highs_run(h)
         finally:
             h.setOptionValue("simplex_strategy", 1)
     else:
-        h.run()
+        highs_run(h)
     model_status = h.getModelStatus()
     if model_status != highspy.HighsModelStatus.kOptimal:
         raise LpError(f"HiGHS: {h.modelStatusToString(model_status)}")
