@@ -75,22 +75,24 @@ def main() -> int:
                                loads=[load_mb], seed=seed, progress=False)
                 row = {"load_mb": load_mb, "seed": seed}
                 for macro in MACROS:
-                    row[f"{macro}_success"], row[f"{macro}_objective"] = run(cfg, trace, seed, macro)
+                    rate, row[f"{macro}_objective"] = run(cfg, trace, seed, macro)
+                    row[f"{macro}_success_pct"] = 100.0 * rate         # percent: the table shows 2 decimals
+                row["teacher_gain_pt"] = row["teacher_success_pct"] - row["none_success_pct"]
             rows.append(row)
             print(f"  {load_mb:g} Mb seed {seed}: " + ", ".join(
-                f"{m} {row[f'{m}_success']:.4f} / {row[f'{m}_objective']:.3f}" for m in MACROS), file=sys.stderr, flush=True)
+                f"{m} {row[f'{m}_success_pct']:.2f} % / {row[f'{m}_objective']:.3f}" for m in MACROS), file=sys.stderr, flush=True)
     lines = []
     for r in rows:
         lines.append(f"{r['load_mb']:5g} {r['seed']:5d} " + " ".join(
-            f"{r[f'{m}_success']:8.4f} {r[f'{m}_objective']:8.3f}" for m in MACROS)
-            + f" {100 * (r['teacher_success'] - r['none_success']):+8.2f}")
+            f"{r[f'{m}_success_pct']:8.2f} {r[f'{m}_objective']:8.3f}" for m in MACROS)
+            + f" {r['teacher_gain_pt']:+8.2f}")
     for load_mb in sorted({r["load_mb"] for r in rows}):
         sub = [r for r in rows if r["load_mb"] == load_mb]
         mean = {k: float(np.mean([r[k] for r in sub])) for k in sub[0] if k not in ("load_mb", "seed")}
         lines.append(f"{load_mb:5g}  mean " + " ".join(
-            f"{mean[f'{m}_success']:8.4f} {mean[f'{m}_objective']:8.3f}" for m in MACROS)
-            + f" {100 * (mean['teacher_success'] - mean['none_success']):+8.2f}")
-    print_table(" load  seed " + " ".join(f"{m + ' succ':>8} {'obj':>8}" for m in MACROS) + " teacher−none pt", lines)
+            f"{mean[f'{m}_success_pct']:8.2f} {mean[f'{m}_objective']:8.3f}" for m in MACROS)
+            + f" {mean['teacher_gain_pt']:+8.2f}")
+    print_table(" load  seed " + " ".join(f"{m[:5] + ' %':>8} {'obj':>8}" for m in MACROS) + " teacher−none pt", lines)
     for r in rows:
         r["settings"] = list(args.sets)
     write_rows(args.json, rows, note="the outcomes do not depend on it")
