@@ -528,7 +528,7 @@ class LlmConfig:
     n_examples: int = c(6, IMPL, "", "few-shot examples at most (``edgesched llm-examples``: fewer when the trace has fewer slots whose answer gains enough)", hi=64)
     example_seed: int = c(900, IMPL + ": a training seed (eval.seed_base and the bundled traces are never used)", "",
                           "generator seed of the trace the few-shot examples are drawn from")
-    example_writer: str = c("teacher", IMPL + ": the answers differ with the rows, so the model must read them (docs/llm.md)", "",
+    example_writer: str = c("teacher", IMPL + ": the answers differ with the rows (measured: the 135 M model's choice follows the examples more than the rows, docs/llm.md)", "",
                             "who answers the example slots: teacher (the best menu choice by the executed objective) | "
                             "pattern (the first rows)")
     example_load_mb: float = c(50.0, IMPL + ": the regime where tasks fail", "Mb", "task load of that trace")

@@ -150,8 +150,8 @@ MIN_REL_GAIN = 0.01    # an example answer gains at least 1 % of its slot's obje
 
 def features(s: Shot) -> set[tuple[str, Any]]:
     """What an example shows: its kind, each entry number chosen (first and second), each
-    reason stated — the examples together should show every one, so that the model must
-    read the rows rather than repeat one answer."""
+    reason stated — the examples together should show every one, so that no single answer is
+    taught (the bundled 135 M model still mostly repeats the examples' commonest one: docs/llm.md)."""
     ans = json.loads(s.answer)
     out: set[tuple[str, Any]] = {("kind", s.kind)}
     for k, n in enumerate(ans["a"]):
